@@ -1,0 +1,28 @@
+# Every target creates .venv if it is missing and installs the project into it.
+PYTHON ?= $(shell command -v python3.11 2>/dev/null || command -v python3)
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed-stamp
+
+.PHONY: figures test bench install clean
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+figures: $(STAMP)
+	MPLBACKEND=Agg $(PY) -m research.cli paper --out paper_figs
+
+test: $(STAMP)
+	MPLBACKEND=Agg $(PY) -m pytest -p no:cacheprovider
+
+bench: $(STAMP)
+	$(PY) -m pip install --quiet -e '.[test,bench]'
+	MPLBACKEND=Agg $(PY) -m benchmarks
+
+clean:
+	rm -rf $(VENV) build *.egg-info
