@@ -1,0 +1,1 @@
+"""Guidance laws, autopilots and complete controllers (one law a file)."""

@@ -1,0 +1,108 @@
+"""Integral sliding-mode heading autopilot on the first-order nonlinear Nomoto model, eqs. (8)-(10),
+and a surge-speed controller on the propeller.
+
+    s0 = psi~ + lambda int psi~,   s = s0_dot + lambda s0 = r - r_d + 2 lambda psi~ + lambda^2 int psi~   eq. (8)
+    sigma = r - s = r_d - 2 lambda psi~ - lambda^2 int psi~
+    delta = (1/K) (T sigma_dot + (n3 r^2 + n1) sigma - K_d s - eta sat(s / phi))                       eq. (10)
+
+so that ``T s_dot = -(n3 r^2 + n1 + K_d) s - eta sat(s/phi) + b0`` (eq. 9): s -> 0 for |b0| <= eta,
+and on s = 0 the heading error obeys a double pole at -lambda. Paper: lambda = 0.1 rad/s,
+K_d = 0.4, eta = 1 (rad/s), design model T = 7.7515 s, K = 0.1129 1/s, n3 = 0.0669 s^2/deg^2.
+
+Choices where the paper is silent (ours):
+
+* ``sgn`` is replaced by ``sat(s/phi)`` with boundary layer phi = 0.5 rad/s (the paper uses "the
+  saturation function" against chattering but gives no width). Inside the layer the law is
+  linear with gain (K_d + eta/phi)/K on s.
+* The guidance output is treated as a set-point: r_d = r_d_dot = 0, so
+  sigma_dot = -2 lambda r - lambda^2 psi~ needs no differentiation of psi_d.
+* Anti-windup: the integral of psi~ is frozen while the rudder command saturates and psi~ would
+  drive it further (clamping).
+* Heading error psi~ = wrap(psi - psi_d) in [-pi, pi).
+"""
+from __future__ import annotations
+
+import math
+
+from models.nomoto import PAPER_NOMOTO, NomotoParams
+
+
+def sat(x: float) -> float:
+    return -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
+
+
+class HeadingSMC:
+    """Heading autopilot of eq. (10). Parameters in SI (rad, s); see the module docstring."""
+
+    def __init__(self, model: NomotoParams = PAPER_NOMOTO, lam: float = 0.1, K_d: float = 0.4,
+                 eta: float = 1.0, boundary_layer: float = 0.5, anti_windup: bool = True):
+        for name, v in (("lam", lam), ("K_d", K_d), ("eta", eta), ("boundary_layer", boundary_layer)):
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"HeadingSMC.{name} must be finite and > 0, got {v!r}")
+        self.model = model
+        self.lam, self.K_d, self.eta, self.phi = lam, K_d, eta, boundary_layer
+        self.anti_windup = anti_windup
+        self.params = {"T_s": model.T_s, "K_per_s": model.K_per_s, "n3_s2_per_rad2": model.n3_s2_per_rad2,
+                       "n1": model.n1, "lam": lam, "K_d": K_d, "eta": eta, "boundary_layer": boundary_layer,
+                       "anti_windup": anti_windup}
+
+    def reset(self, dt_s: float, rudder_max_rad: float) -> None:
+        self.z = 0.0          # integral of the heading error (rad s)
+        self.dt = dt_s
+        self.rudder_max = rudder_max_rad
+
+    def __call__(self, psi: float, r: float, psi_d: float) -> tuple[float, dict]:
+        m, lam = self.model, self.lam
+        err = math.remainder(psi - psi_d, 2 * math.pi)
+        sigma = -2.0 * lam * err - lam * lam * self.z
+        sigma_dot = -2.0 * lam * r - lam * lam * err
+        s = r - sigma
+        delta = (m.T_s * sigma_dot + (m.n3_s2_per_rad2 * r * r + m.n1) * sigma
+                 - self.K_d * s - self.eta * sat(s / self.phi)) / m.K_per_s
+        saturated = abs(delta) >= self.rudder_max
+        if not (self.anti_windup and saturated and (delta > 0) == (err < 0)):
+            self.z += err * self.dt
+        return delta, {"psi_err": err, "s": s, "int_psi_err": self.z, "delta_smc": delta}
+
+
+class SpeedPI:
+    """Surge speed controller: propeller feedforward from the plant's steady state + PI on u.
+
+    n_c = n_ff(U_d) + kp (U_d - u) + ki int (U_d - u), with the integral clamped while the shaft
+    command saturates. Gains in rev/s per m/s (ours: kp = 20, ki = 2).
+    """
+
+    def __init__(self, kp_rps_per_mps: float = 20.0, ki_rps_per_m: float = 2.0):
+        self.kp, self.ki = kp_rps_per_mps, ki_rps_per_m
+        self.params = {"kp_rps_per_mps": kp_rps_per_mps, "ki_rps_per_m": ki_rps_per_m}
+
+    def reset(self, plant, dt_s: float) -> None:
+        self.ff = plant.propeller_for_speed
+        self.lo, self.hi = plant.input_bounds()[0][1], plant.input_bounds()[1][1]
+        self.dt = dt_s
+        self.z = 0.0
+
+    def __call__(self, u: float, U_d: float) -> float:
+        err = U_d - u
+        n = self.ff(U_d) + self.kp * err + self.ki * self.z
+        if (self.lo < n < self.hi) or (n >= self.hi and err < 0) or (n <= self.lo and err > 0):
+            self.z += err * self.dt
+        return n
+
+
+class SMCAutopilot:
+    """Autopilot = :class:`HeadingSMC` on the rudder + :class:`SpeedPI` on the propeller."""
+
+    def __init__(self, heading: HeadingSMC | None = None, speed: SpeedPI | None = None):
+        self.heading = heading or HeadingSMC()
+        self.speed = speed or SpeedPI()
+        self.params = {"heading": self.heading.params, "speed": self.speed.params}
+
+    def reset(self, scenario, plant, seed=None) -> None:
+        dt = scenario.simulation.control_period_s
+        self.heading.reset(dt, plant.actuators.rudder_max_rad)
+        self.speed.reset(plant, dt)
+
+    def __call__(self, t, obs, psi_d, U_d):
+        delta, info = self.heading(obs.psi, obs.r, psi_d)
+        return (delta, self.speed(obs.u, U_d)), info

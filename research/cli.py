@@ -1,0 +1,48 @@
+"""``shipgnc`` command line.
+
+Each subcommand lives in :mod:`research.commands` (one module a command). Bad input -- a
+malformed scenario, an unknown name, a value out of range -- prints one message naming the field
+and the allowed values to stderr and exits with status 2, writing nothing.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+COMMAND_MODULES = (
+    "research.commands.catalog",
+    "research.commands.run",
+)
+
+
+class UsageError(ValueError):
+    """Bad input from the command line (exit status 2)."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="shipgnc", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name in COMMAND_MODULES:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:  # a command whose optional module is absent
+            if exc.name and exc.name.startswith(name):
+                continue
+            raise
+        module.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except (UsageError, ValueError, FileNotFoundError) as exc:
+        print(f"shipgnc {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,74 @@
+"""``shipgnc run SCENARIO [--controller NAME] [--json] [--out DIR] [--plot]``."""
+from __future__ import annotations
+
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+
+def register(sub) -> None:
+    p = sub.add_parser("run", help="simulate one scenario with one controller")
+    p.add_argument("scenario", help="built-in scenario name or path to a .toml file")
+    p.add_argument("--controller", default="vf-smc", help="controller name (default vf-smc)")
+    p.add_argument("--plant", default=None, help="override the scenario's plant")
+    p.add_argument("--json", action="store_true", help="print exactly one JSON object of metrics")
+    p.add_argument("--out", default=None, help="write time series (CSV), metadata (JSON) and plots here")
+    p.add_argument("--plot", action="store_true", help="draw the run (PDF + PNG, in --out or ./out)")
+    p.add_argument("--no-risk", action="store_true", help="switch the velocity-obstacle risk gate off")
+    p.add_argument("--no-avoidance", action="store_true", help="switch the repelling field off")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=run)
+
+
+def prepare(args):
+    """Scenario and controller from the arguments (raises ValueError on bad input)."""
+    from research.registry import controller_names, make_controller, plant_names
+    from research.scenario import load_scenario
+    scenario = load_scenario(args.scenario)
+    if args.plant is not None:
+        if args.plant not in plant_names():
+            raise ValueError(f"--plant: {args.plant!r} unknown; allowed: {', '.join(plant_names())}")
+        scenario = scenario.replace(plant=args.plant)
+    if getattr(args, "no_risk", False):
+        scenario = scenario.with_avoidance(risk_gate=False)
+    if getattr(args, "no_avoidance", False):
+        scenario = scenario.with_avoidance(enabled=False)
+    if args.controller not in controller_names():
+        raise ValueError(f"--controller: {args.controller!r} unknown; allowed: {', '.join(controller_names())}")
+    return scenario, make_controller(args.controller, scenario)
+
+
+def run(args) -> int:
+    from research.metrics import summarize
+    from research.result import jsonable
+    from research.simulator import simulate
+    scenario, controller = prepare(args)
+    result = simulate(scenario, controller, seed=args.seed)
+    metrics = summarize(result)
+    if args.out or args.plot:
+        out = Path(args.out or "out")
+        _write_outputs(result, out, plot=args.plot)
+    if args.json:
+        print(json.dumps(jsonable(metrics), allow_nan=False))
+    else:
+        for key, value in metrics.items():
+            print(f"{key:>28}: {value}")
+    if not result.success:
+        print(f"shipgnc run: {result.message}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _write_outputs(result, out: Path, plot: bool) -> None:
+    """Everything lands in a temporary folder first, then moves in: nothing half-written."""
+    out.mkdir(parents=True, exist_ok=True)
+    stem = f"{result.metadata['scenario']['name']}_{result.metadata['controller']}"
+    with tempfile.TemporaryDirectory(dir=out, prefix=".tmp-") as tmp:
+        tmp = Path(tmp)
+        produced = list(result.save(tmp, stem))
+        if plot:
+            from research.plotting import plot_run
+            produced += plot_run(result, tmp / stem)
+        for path in produced:
+            path.replace(out / path.name)

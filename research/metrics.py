@@ -1,0 +1,106 @@
+"""Metrics: pure functions of a :class:`research.result.Result` (nothing computed in the plant).
+
+Degrees appear only in names ending ``_deg``; everything else is SI.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+CONVERGENCE_BAND_M = 0.05
+
+
+def path_length_m(result) -> float:
+    """Distance sailed (m): sum of the straight steps between samples."""
+    x, y = result.series("x"), result.series("y")
+    return float(np.sum(np.hypot(np.diff(x), np.diff(y))))
+
+
+def rudder_rate_rad_s(result) -> np.ndarray:
+    """Rudder rate between samples (rad/s), from the rudder state."""
+    delta = result.series("delta")
+    return np.diff(delta) / np.diff(result.time) if delta.size > 1 else np.zeros(0)
+
+
+def rudder_total_variation_rad(result) -> float:
+    return float(np.sum(np.abs(np.diff(result.series("delta")))))
+
+
+def convergence_time_s(result, band_m: float = CONVERGENCE_BAND_M) -> float:
+    """First time after which |y_e| stays below ``band_m``; NaN if it never settles."""
+    ye = np.abs(result.cross_track_m)
+    outside = np.nonzero(ye >= band_m)[0]
+    if outside.size == 0:
+        return float(result.time[0])
+    last = outside[-1]
+    return float(result.time[last + 1]) if last + 1 < ye.size else float("nan")
+
+
+def overshoot_m(result) -> float:
+    """Largest cross-track excursion (m) on the far side of the path from the start side."""
+    ye = result.cross_track_m
+    if ye.size == 0 or ye[0] == 0.0:
+        return float(np.max(np.abs(ye))) if ye.size else 0.0
+    far = -np.sign(ye[0]) * ye
+    return float(max(0.0, far.max()))
+
+
+def heading_rms_error_rad(result, after_s: float | None = None) -> float:
+    """RMS of wrap(psi - psi_d) after ``after_s`` (default: the convergence time)."""
+    if "psi_d" not in result.info:
+        return float("nan")
+    start = convergence_time_s(result) if after_s is None else after_s
+    if not math.isfinite(start):
+        return float("nan")
+    mask = result.time >= start
+    err = np.angle(np.exp(1j * (result.series("psi") - result.info["psi_d"])))[mask]
+    err = err[np.isfinite(err)]
+    return float(np.sqrt(np.mean(err ** 2))) if err.size else float("nan")
+
+
+def solve_time_stats(result) -> dict:
+    """Median / p95 / max of ``info['solve_time_s']`` (ms) and the count of failed solves."""
+    if "solve_time_s" not in result.info:
+        return {}
+    st = result.info["solve_time_s"]
+    st = st[np.isfinite(st)] * 1e3
+    fails = result.info.get("solve_failed")
+    return {"solve_time_median_ms": float(np.median(st)) if st.size else float("nan"),
+            "solve_time_p95_ms": float(np.percentile(st, 95)) if st.size else float("nan"),
+            "solve_time_max_ms": float(np.max(st)) if st.size else float("nan"),
+            "solve_failures": int(np.nansum(fails[:-1])) if fails is not None and fails.size > 1 else 0}
+
+
+def summarize(result) -> dict:
+    """The metrics table row of one run (the keys of ``shipgnc run --json``)."""
+    ye = result.cross_track_m
+    rate = rudder_rate_rad_s(result)
+    meta = result.metadata
+    min_clear = float(np.min(result.clearance_m)) if result.clearance_m.size else None
+    out = {
+        "scenario": meta.get("scenario", {}).get("name"),
+        "controller": meta.get("controller"),
+        "plant": meta.get("plant", {}).get("name"),
+        "success": bool(result.success),
+        "status": result.status,
+        "message": result.message,
+        "sim_time_s": float(result.time[-1]) if result.n else 0.0,
+        "wall_time_s": float(result.wall_time_s),
+        "steps": int(result.n - 1),
+        "path_length_m": path_length_m(result),
+        "max_abs_cross_track_m": float(np.max(np.abs(ye))),
+        "final_abs_cross_track_m": float(abs(ye[-1])),
+        "rms_cross_track_m": float(np.sqrt(np.mean(ye ** 2))),
+        "convergence_time_s": convergence_time_s(result),
+        "overshoot_m": overshoot_m(result),
+        "min_clearance_m": min_clear,
+        "collided": bool(result.collided),
+        "arrived": bool(result.arrived),
+        "max_abs_rudder_deg": math.degrees(float(np.max(np.abs(result.series("delta"))))),
+        "max_abs_rudder_rate_deg_s": math.degrees(float(np.max(np.abs(rate)))) if rate.size else 0.0,
+        "rudder_total_variation_deg": math.degrees(rudder_total_variation_rad(result)),
+        "heading_rms_error_deg": math.degrees(heading_rms_error_rad(result)),
+    }
+    out.update(solve_time_stats(result))
+    return out

@@ -1,0 +1,108 @@
+"""Polyline paths, cross-track error (eqs. 1-3) and waypoint switching.
+
+A :class:`WaypointPath` is immutable; the segment a controller is on lives in a
+:class:`PathTracker` that the controller creates in ``reset``. Segment k runs from waypoint k
+to k+1 with path angle gamma_p = atan2(dy, dx) (clockwise from north). The cross-track error of
+eq. (3) is
+
+    y_e = -(x - x_k) sin(gamma_p) + (y - y_k) cos(gamma_p)
+
+(positive when the ship is to starboard of the path). The tracker switches to the next segment
+once the along-track distance passes the segment end minus ``switch_radius_m``; the last
+segment is extended beyond its end.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class WaypointPath:
+    """A polyline of waypoints (m, North-East) to follow at ``speed_mps``."""
+
+    waypoints_m: tuple[tuple[float, float], ...]
+    speed_mps: float
+
+    def __post_init__(self) -> None:
+        wps = tuple((float(a), float(b)) for a, b in self.waypoints_m)
+        object.__setattr__(self, "waypoints_m", wps)
+        if len(wps) < 2:
+            raise ValueError("path.waypoints_m needs at least 2 waypoints")
+        for i, (a, b) in enumerate(wps):
+            if not (math.isfinite(a) and math.isfinite(b)):
+                raise ValueError(f"path.waypoints_m[{i}] must be finite")
+        for i in range(len(wps) - 1):
+            if math.hypot(wps[i + 1][0] - wps[i][0], wps[i + 1][1] - wps[i][1]) < 1e-6:
+                raise ValueError(f"path.waypoints_m[{i}] and [{i + 1}] coincide (segment of zero length)")
+        if not (math.isfinite(self.speed_mps) and 0.0 < self.speed_mps <= 5.0):
+            raise ValueError(f"path.speed_mps must be in (0, 5] m/s, got {self.speed_mps!r}")
+
+    @property
+    def n_segments(self) -> int:
+        return len(self.waypoints_m) - 1
+
+    def segment(self, k: int) -> tuple[float, float, float, float]:
+        """(x_k, y_k, gamma_p rad, length m) of segment k."""
+        (x0, y0), (x1, y1) = self.waypoints_m[k], self.waypoints_m[k + 1]
+        return x0, y0, math.atan2(y1 - y0, x1 - x0), math.hypot(x1 - x0, y1 - y0)
+
+    @property
+    def length_m(self) -> float:
+        return sum(self.segment(k)[3] for k in range(self.n_segments))
+
+    def cross_track(self, x: float, y: float, k: int) -> tuple[float, float, float]:
+        """(y_e m, along-track s m, gamma_p rad) relative to segment k, eq. (3)."""
+        x0, y0, gamma, _ = self.segment(k)
+        c, s = math.cos(gamma), math.sin(gamma)
+        dx, dy = x - x0, y - y0
+        return -dx * s + dy * c, dx * c + dy * s, gamma
+
+    def cross_track_array(self, x, y) -> np.ndarray:
+        """Signed distance to the nearest segment (m), vectorised; what metrics report."""
+        x, y = np.asarray(x, float), np.asarray(y, float)
+        best = np.full(x.shape, np.inf)
+        signed = np.zeros(x.shape)
+        for k in range(self.n_segments):
+            x0, y0, gamma, length = self.segment(k)
+            c, s = math.cos(gamma), math.sin(gamma)
+            dx, dy = x - x0, y - y0
+            along = dx * c + dy * s
+            ye = -dx * s + dy * c
+            lo = -np.inf if k == 0 else 0.0
+            hi = np.inf if k == self.n_segments - 1 else length
+            clamped = np.clip(along, lo, hi)
+            dist = np.hypot(along - clamped, ye)
+            better = dist < best
+            best = np.where(better, dist, best)
+            signed = np.where(better, np.where(ye >= 0, dist, -dist), signed)
+        return signed
+
+    def end_distance(self, x: float, y: float) -> tuple[float, float]:
+        """(distance to final waypoint m, along-track past the end m) on the last segment."""
+        k = self.n_segments - 1
+        _, s, _ = self.cross_track(x, y, k)
+        xe, ye = self.waypoints_m[-1]
+        return math.hypot(x - xe, y - ye), s - self.segment(k)[3]
+
+
+class PathTracker:
+    """Which segment the ship is on; switching by along-track progress."""
+
+    def __init__(self, path: WaypointPath, switch_radius_m: float = 0.0):
+        self.path = path
+        self.switch_radius_m = float(switch_radius_m)
+        self.k = 0
+
+    def update(self, x: float, y: float) -> tuple[float, float, int]:
+        """Advance if needed and return (y_e m, gamma_p rad, segment index)."""
+        path = self.path
+        while self.k < path.n_segments - 1:
+            _, s, _ = path.cross_track(x, y, self.k)
+            if s < path.segment(self.k)[3] - self.switch_radius_m:
+                break
+            self.k += 1
+        ye, _, gamma = path.cross_track(x, y, self.k)
+        return ye, gamma, self.k

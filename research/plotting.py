@@ -1,0 +1,105 @@
+"""Publication-style plotting shared by the CLI and the experiments (PDF + PNG, data beside).
+
+One style for every figure: serif fonts, 9 pt, thin grid, units on every axis, degrees at the
+edge only.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+STYLE = {
+    "font.family": "serif", "font.size": 9, "axes.labelsize": 9, "legend.fontsize": 8,
+    "axes.grid": True, "grid.alpha": 0.3, "grid.linewidth": 0.5, "lines.linewidth": 1.2,
+    "figure.dpi": 110, "savefig.dpi": 150, "savefig.bbox": "tight",
+}
+
+
+def figure(nrows=1, ncols=1, size=(6.4, 3.6), **kw):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    plt.rcParams.update(STYLE)
+    return plt.subplots(nrows, ncols, figsize=size, **kw)
+
+
+def save(fig, stem: Path) -> list[Path]:
+    """Save ``stem.pdf`` and ``stem.png``; returns the paths."""
+    import matplotlib.pyplot as plt
+    stem = Path(stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    paths = [stem.with_suffix(".pdf"), stem.with_suffix(".png")]
+    for p in paths:
+        fig.savefig(p)
+    plt.close(fig)
+    return paths
+
+
+def draw_obstacles(ax, scenario, with_sigma: bool = True) -> None:
+    """Obstacles (filled) in East (horizontal) / North (vertical) axes; sigma ellipse dashed."""
+    from matplotlib.patches import Circle, Ellipse, Polygon
+    from research.geometry import rectangle_corners
+    for o in scenario.obstacles:
+        cx, cy = o.center_m
+        if o.shape == "circle":
+            ax.add_patch(Circle((cy, cx), o.radius_m, color="0.35", zorder=3))
+        else:
+            corners = rectangle_corners(cx, cy, o.orientation_rad, *o.size_m)
+            ax.add_patch(Polygon(corners[:, ::-1], closed=True, color="0.35", zorder=3))
+        if with_sigma:
+            ang = 90.0 - np.degrees(o.orientation_rad)  # East-North axes
+            ax.add_patch(Ellipse((cy, cx), 2 * o.sigma_m[0], 2 * o.sigma_m[1], angle=ang, fill=False,
+                                 ls="--", lw=0.7, color="0.35"))
+
+
+def draw_path(ax, scenario) -> None:
+    wp = np.array(scenario.path.waypoints_m)
+    ax.plot(wp[:, 1], wp[:, 0], "r-", lw=0.9, label="path")
+
+
+def plot_run(result, stem: Path) -> list[Path]:
+    """Trajectory, heading, speed, rudder and cross-track of one run."""
+    from research.scenario import parse_scenario  # noqa: F401  (scenario dict is in metadata)
+    fig, axes = figure(2, 2, size=(7.2, 5.4))
+    x, y = result.series("x"), result.series("y")
+    ax = axes[0, 0]
+    wp = np.array(result.metadata["scenario"]["path"]["waypoints_m"])
+    ax.plot(wp[:, 1], wp[:, 0], "r-", lw=0.9, label="path")
+    ax.plot(y, x, "b-", label="ship")
+    _draw_obstacle_dicts(ax, result.metadata["scenario"]["obstacles"])
+    ax.set_xlabel("East y (m)")
+    ax.set_ylabel("North x (m)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(loc="best")
+    t = result.time
+    ax = axes[0, 1]
+    ax.plot(t, np.degrees(np.unwrap(result.series("psi"))), label=r"$\psi$")
+    if "psi_d" in result.info:
+        ax.plot(t, np.degrees(np.unwrap(result.info["psi_d"])), "--", label=r"$\psi_d$")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("heading (deg)")
+    ax.legend()
+    ax = axes[1, 0]
+    ax.plot(t, np.degrees(result.series("delta")), label=r"$\delta$")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("rudder (deg)")
+    ax.legend()
+    ax = axes[1, 1]
+    ax.plot(t, result.cross_track_m, label=r"$y_e$")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("cross-track error (m)")
+    ax.legend()
+    return save(fig, stem)
+
+
+def _draw_obstacle_dicts(ax, obstacles) -> None:
+    from matplotlib.patches import Circle, Polygon
+    from research.geometry import rectangle_corners
+    for o in obstacles:
+        cx, cy = o["center_m"]
+        if o["shape"] == "circle":
+            ax.add_patch(Circle((cy, cx), o["radius_m"], color="0.35", zorder=3))
+        else:
+            corners = rectangle_corners(cx, cy, np.radians(o["orientation_deg"]), *o["size_m"])
+            ax.add_patch(Polygon(corners[:, ::-1], closed=True, color="0.35", zorder=3))

@@ -1,0 +1,359 @@
+"""Scenarios: validated, immutable descriptions loaded from TOML or built in code.
+
+The file format (stable, documented in the README):
+
+.. code-block:: toml
+
+    name = "offset-start"
+    duration_s = 120.0
+    [ship]
+    model = "tanker-model"          # a registered plant name
+    [initial]
+    position_m = [0.0, -5.0]         # [x north, y east], m
+    heading_deg = 0.0                # clockwise from north
+    speed_mps = 0.5
+    [path]
+    waypoints_m = [[0.0, 0.0], [80.0, 0.0]]
+    speed_mps = 0.5
+    [[obstacles]]
+    shape = "circle"                 # or "rectangle" with size_m = [length, width], orientation_deg
+    center_m = [30.0, 0.5]
+    radius_m = 1.0
+    sigma_m = [1.0, 1.0]             # repelling-field deviations sigma_x, sigma_y (obstacle frame)
+
+Optional tables: ``[simulation]`` (control_period_s, substeps, stop_on_arrival,
+arrival_radius_m), ``[avoidance]`` (enabled, risk_gate, and the repelling-field settings of
+:class:`controllers.obstacle_field.AvoidanceSettings`), ``[ship]`` current_ned_mps and
+``[controller.NAME]`` tables of keyword parameters. Degrees appear only in the file; the
+loaded object is in radians and SI.
+
+Every problem raises :class:`ScenarioError` naming the key and the allowed values.
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from research.path import WaypointPath
+
+SCENARIO_DIR = Path(__file__).with_name("scenarios")
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be used; the message names the offending key."""
+
+
+def _num(table: Mapping, key: str, where: str, *, lo=None, hi=None, lo_open=False,
+         default=None, required=True) -> float:
+    if key not in table:
+        if required and default is None:
+            raise ScenarioError(f"{where}.{key}: missing (a number{_range(lo, hi, lo_open)})")
+        return default
+    value = table[key]
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(f"{where}.{key}: expected a number{_range(lo, hi, lo_open)}, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ScenarioError(f"{where}.{key}: must be finite, got {value!r}")
+    if lo is not None and (value < lo or (lo_open and value == lo)) or hi is not None and value > hi:
+        raise ScenarioError(f"{where}.{key}: {value!r} out of range{_range(lo, hi, lo_open)}")
+    return value
+
+
+def _range(lo, hi, lo_open) -> str:
+    if lo is None and hi is None:
+        return ""
+    left = "(" if lo_open else "["
+    return f" in {left}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}]"
+
+
+def _vec(table: Mapping, key: str, where: str, n: int = 2, *, positive=False,
+         default=None) -> tuple[float, ...]:
+    if key not in table:
+        if default is not None:
+            return default
+        raise ScenarioError(f"{where}.{key}: missing (a list of {n} numbers)")
+    value = table[key]
+    if (not isinstance(value, (list, tuple)) or len(value) != n
+            or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)):
+        raise ScenarioError(f"{where}.{key}: expected a list of {n} numbers, got {value!r}")
+    out = tuple(float(v) for v in value)
+    if not all(math.isfinite(v) for v in out):
+        raise ScenarioError(f"{where}.{key}: must be finite, got {value!r}")
+    if positive and not all(v > 0 for v in out):
+        raise ScenarioError(f"{where}.{key}: every entry must be > 0, got {value!r}")
+    return out
+
+
+def _check_keys(table: Mapping, allowed: set[str], where: str) -> None:
+    unknown = set(table) - allowed
+    if unknown:
+        raise ScenarioError(f"{where}: unknown key(s) {sorted(unknown)}; allowed: {sorted(allowed)}")
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A static obstacle (SI, radians).
+
+    shape : "circle" or "rectangle"; center_m : (x, y) m; radius_m : circle radius (m);
+    size_m : rectangle (length along orientation, width) m; orientation_rad : gamma_o (rad);
+    sigma_m : repelling-field deviations (sigma_x along gamma_o, sigma_y across), m.
+    """
+
+    shape: str
+    center_m: tuple[float, float]
+    radius_m: float = 0.0
+    size_m: tuple[float, float] = (0.0, 0.0)
+    orientation_rad: float = 0.0
+    sigma_m: tuple[float, float] = (1.0, 1.0)
+
+    def __post_init__(self) -> None:
+        if self.shape not in ("circle", "rectangle"):
+            raise ScenarioError(f"obstacle.shape: {self.shape!r} not allowed; allowed: 'circle', 'rectangle'")
+        if self.shape == "circle" and not self.radius_m > 0:
+            raise ScenarioError(f"obstacle.radius_m: must be > 0, got {self.radius_m!r}")
+        if self.shape == "rectangle" and not all(v > 0 for v in self.size_m):
+            raise ScenarioError(f"obstacle.size_m: both entries must be > 0, got {self.size_m!r}")
+        if not all(v > 0 and math.isfinite(v) for v in self.sigma_m):
+            raise ScenarioError(f"obstacle.sigma_m: both entries must be finite and > 0, got {self.sigma_m!r}")
+
+    @property
+    def extent_m(self) -> float:
+        """Radius of the smallest circle around the obstacle (m)."""
+        return self.radius_m if self.shape == "circle" else 0.5 * math.hypot(*self.size_m)
+
+    def clearance(self, x, y, psi, length_m: float, beam_m: float) -> np.ndarray:
+        """Hull-outline clearance (m) at poses; <= 0 means the hull touches the obstacle."""
+        from research.geometry import hull_circle_clearance, hull_rectangle_clearance
+        if self.shape == "circle":
+            return hull_circle_clearance(x, y, psi, length_m, beam_m, *self.center_m, self.radius_m)
+        return hull_rectangle_clearance(x, y, psi, length_m, beam_m, *self.center_m,
+                                        self.orientation_rad, *self.size_m)
+
+    def to_dict(self) -> dict:
+        d: dict[str, Any] = {"shape": self.shape, "center_m": list(self.center_m),
+                             "sigma_m": list(self.sigma_m)}
+        if self.shape == "circle":
+            d["radius_m"] = self.radius_m
+        else:
+            d["size_m"] = list(self.size_m)
+            d["orientation_deg"] = math.degrees(self.orientation_rad)
+        return d
+
+
+@dataclass(frozen=True)
+class SimulationSettings:
+    """control_period_s: controller sampling (ZOH), s; substeps: RK4 steps per period;
+    stop_on_arrival; arrival_radius_m: distance to the last waypoint that counts as arrived."""
+
+    control_period_s: float = 0.1
+    substeps: int = 2
+    stop_on_arrival: bool = True
+    arrival_radius_m: float = 1.0
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything that defines a run except the controller (SI units, radians)."""
+
+    name: str
+    duration_s: float
+    plant: str
+    initial_position_m: tuple[float, float]
+    initial_heading_rad: float
+    initial_speed_mps: float
+    path: WaypointPath
+    obstacles: tuple[Obstacle, ...] = ()
+    simulation: SimulationSettings = field(default_factory=SimulationSettings)
+    avoidance: Mapping[str, Any] = field(default_factory=dict)
+    current_ned_mps: tuple[float, float] = (0.0, 0.0)
+    controller_params: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    description: str = ""
+    initial_yaw_rate_rad_s: float = 0.0
+
+    def with_avoidance(self, **changes) -> "Scenario":
+        """A copy with avoidance settings changed (e.g. ``risk_gate=False``)."""
+        merged = dict(self.avoidance)
+        merged.update(changes)
+        return replace(self, avoidance=merged)
+
+    def replace(self, **changes) -> "Scenario":
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        """JSON-ready description, degrees at the edge as in the file."""
+        return {
+            "name": self.name, "description": self.description, "duration_s": self.duration_s,
+            "ship": {"model": self.plant, "current_ned_mps": list(self.current_ned_mps)},
+            "initial": {"position_m": list(self.initial_position_m),
+                        "heading_deg": math.degrees(self.initial_heading_rad),
+                        "speed_mps": self.initial_speed_mps,
+                        "yaw_rate_deg_s": math.degrees(self.initial_yaw_rate_rad_s)},
+            "path": {"waypoints_m": [list(w) for w in self.path.waypoints_m],
+                     "speed_mps": self.path.speed_mps},
+            "obstacles": [o.to_dict() for o in self.obstacles],
+            "simulation": {"control_period_s": self.simulation.control_period_s,
+                           "substeps": self.simulation.substeps,
+                           "stop_on_arrival": self.simulation.stop_on_arrival,
+                           "arrival_radius_m": self.simulation.arrival_radius_m},
+            "avoidance": dict(self.avoidance),
+            "controller": {k: dict(v) for k, v in self.controller_params.items()},
+        }
+
+
+def parse_scenario(data: Mapping[str, Any], source: str = "<scenario>") -> Scenario:
+    """Validate a TOML-like mapping into a :class:`Scenario` (raises :class:`ScenarioError`)."""
+    from research.registry import plant_names
+    try:
+        return _parse(data, plant_names())
+    except ScenarioError as exc:
+        raise ScenarioError(f"{source}: {exc}") from None
+
+
+def _table(data: Mapping, key: str, required: bool = True) -> Mapping:
+    if key not in data:
+        if required:
+            raise ScenarioError(f"[{key}]: missing table")
+        return {}
+    if not isinstance(data[key], Mapping):
+        raise ScenarioError(f"{key}: expected a table, got {type(data[key]).__name__}")
+    return data[key]
+
+
+def _parse(data: Mapping, plants: tuple[str, ...]) -> Scenario:
+    _check_keys(data, {"name", "description", "duration_s", "ship", "initial", "path", "obstacles",
+                       "simulation", "avoidance", "controller"}, "scenario")
+    name = data.get("name")
+    if not isinstance(name, str) or not name.strip():
+        raise ScenarioError("name: missing or not a non-empty string")
+    duration = _num(data, "duration_s", "scenario", lo=0.0, hi=7200.0, lo_open=True)
+
+    ship = _table(data, "ship")
+    _check_keys(ship, {"model", "current_ned_mps"}, "ship")
+    model = ship.get("model")
+    if model not in plants:
+        raise ScenarioError(f"ship.model: {model!r} is not a known plant; allowed: {', '.join(plants)}")
+    current = _vec(ship, "current_ned_mps", "ship", default=(0.0, 0.0))
+
+    init = _table(data, "initial")
+    _check_keys(init, {"position_m", "heading_deg", "speed_mps", "yaw_rate_deg_s"}, "initial")
+    pos = _vec(init, "position_m", "initial")
+    heading = math.radians(_num(init, "heading_deg", "initial", lo=-360.0, hi=360.0))
+    speed = _num(init, "speed_mps", "initial", lo=0.0, hi=5.0)
+    yaw_rate = math.radians(_num(init, "yaw_rate_deg_s", "initial", lo=-30.0, hi=30.0,
+                                 default=0.0, required=False))
+
+    ptab = _table(data, "path")
+    _check_keys(ptab, {"waypoints_m", "speed_mps"}, "path")
+    wps = ptab.get("waypoints_m")
+    if not isinstance(wps, list) or len(wps) < 2:
+        raise ScenarioError("path.waypoints_m: expected a list of at least 2 [x, y] pairs")
+    points = tuple(_vec({"w": w}, "w", f"path.waypoints_m[{i}]") for i, w in enumerate(wps))
+    path_speed = _num(ptab, "speed_mps", "path", lo=0.0, hi=5.0, lo_open=True)
+    try:
+        path = WaypointPath(points, path_speed)
+    except ValueError as exc:
+        raise ScenarioError(str(exc)) from None
+
+    raw_obs = data.get("obstacles", [])
+    if not isinstance(raw_obs, list):
+        raise ScenarioError("obstacles: expected an array of tables ([[obstacles]])")
+    obstacles = tuple(_parse_obstacle(o, i) for i, o in enumerate(raw_obs))
+
+    sim_t = _table(data, "simulation", required=False)
+    _check_keys(sim_t, {"control_period_s", "substeps", "stop_on_arrival", "arrival_radius_m"}, "simulation")
+    substeps = sim_t.get("substeps", 2)
+    if isinstance(substeps, bool) or not isinstance(substeps, int) or not 1 <= substeps <= 100:
+        raise ScenarioError(f"simulation.substeps: expected an integer in [1, 100], got {substeps!r}")
+    stop = sim_t.get("stop_on_arrival", True)
+    if not isinstance(stop, bool):
+        raise ScenarioError(f"simulation.stop_on_arrival: expected true or false, got {stop!r}")
+    sim = SimulationSettings(
+        control_period_s=_num(sim_t, "control_period_s", "simulation", lo=1e-3, hi=10.0,
+                              default=0.1, required=False),
+        substeps=substeps, stop_on_arrival=stop,
+        arrival_radius_m=_num(sim_t, "arrival_radius_m", "simulation", lo=0.0, hi=1e4,
+                              lo_open=True, default=1.0, required=False))
+
+    avoidance = dict(_table(data, "avoidance", required=False))
+    from controllers.obstacle_field import AvoidanceSettings
+    try:
+        AvoidanceSettings.from_mapping(avoidance)
+    except ValueError as exc:
+        raise ScenarioError(str(exc)) from None
+
+    ctrl = _table(data, "controller", required=False)
+    for key, value in ctrl.items():
+        if not isinstance(value, Mapping):
+            raise ScenarioError(f"controller.{key}: expected a table of parameters")
+
+    scenario = Scenario(
+        name=name.strip(), duration_s=duration, plant=model, initial_position_m=pos,
+        initial_heading_rad=heading, initial_speed_mps=speed, path=path, obstacles=obstacles,
+        simulation=sim, avoidance=avoidance, current_ned_mps=current,
+        controller_params={k: dict(v) for k, v in ctrl.items()},
+        description=str(data.get("description", "")), initial_yaw_rate_rad_s=yaw_rate)
+    check_start_clear(scenario)
+    return scenario
+
+
+def _parse_obstacle(o: Any, i: int) -> Obstacle:
+    where = f"obstacles[{i}]"
+    if not isinstance(o, Mapping):
+        raise ScenarioError(f"{where}: expected a table")
+    shape = o.get("shape")
+    if shape not in ("circle", "rectangle"):
+        raise ScenarioError(f"{where}.shape: {shape!r} not allowed; allowed: 'circle', 'rectangle'")
+    center = _vec(o, "center_m", where)
+    sigma = _vec(o, "sigma_m", where, positive=True, default=(1.0, 1.0))
+    if shape == "circle":
+        _check_keys(o, {"shape", "center_m", "radius_m", "sigma_m"}, where)
+        radius = _num(o, "radius_m", where, lo=0.0, hi=1e4, lo_open=True)
+        return Obstacle("circle", center, radius_m=radius, sigma_m=sigma)
+    _check_keys(o, {"shape", "center_m", "size_m", "orientation_deg", "sigma_m"}, where)
+    size = _vec(o, "size_m", where, positive=True)
+    orient = math.radians(_num(o, "orientation_deg", where, lo=-360.0, hi=360.0, default=0.0,
+                               required=False))
+    return Obstacle("rectangle", center, size_m=size, orientation_rad=orient, sigma_m=sigma)
+
+
+def check_start_clear(scenario: Scenario) -> None:
+    """Refuse a scenario whose hull starts touching an obstacle."""
+    from research.registry import make_plant
+    plant = make_plant(scenario.plant)
+    x, y = scenario.initial_position_m
+    for i, obs in enumerate(scenario.obstacles):
+        c = float(obs.clearance(np.array([x]), np.array([y]), np.array([scenario.initial_heading_rad]),
+                                plant.hull_length_m, plant.hull_beam_m)[0])
+        if c <= 0.0:
+            raise ScenarioError(f"initial.position_m: the hull starts inside obstacles[{i}] "
+                                f"(clearance {c:.3f} m); move the start or the obstacle")
+
+
+def load_scenario(ref: str | Path) -> Scenario:
+    """Load a built-in scenario by name or a ``.toml`` file by path."""
+    p = Path(ref)
+    if p.suffix == ".toml" or p.exists():
+        if not p.is_file():
+            raise ScenarioError(f"{ref}: no such scenario file")
+        try:
+            data = tomllib.loads(p.read_text(encoding="utf-8"))
+        except tomllib.TOMLDecodeError as exc:
+            raise ScenarioError(f"{ref}: invalid TOML: {exc}") from None
+        except UnicodeDecodeError:
+            raise ScenarioError(f"{ref}: not a UTF-8 text file") from None
+        return parse_scenario(data, str(ref))
+    builtin = SCENARIO_DIR / f"{ref}.toml"
+    if not builtin.is_file():
+        raise ScenarioError(f"scenario {ref!r}: not a built-in name nor a .toml file; "
+                            f"built-ins: {', '.join(builtin_scenarios())}")
+    return parse_scenario(tomllib.loads(builtin.read_text(encoding="utf-8")), ref)
+
+
+def builtin_scenarios() -> tuple[str, ...]:
+    return tuple(sorted(p.stem for p in SCENARIO_DIR.glob("*.toml")))

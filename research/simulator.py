@@ -1,0 +1,164 @@
+"""Fixed-period simulation with zero-order hold and a compiled fixed-step RK4 inside.
+
+Each control period ``h`` (``scenario.simulation.control_period_s``): observe the plant, call
+the controller once, saturate its command to the plant's input bounds, hold it while the
+compiled RK4 map (``substeps`` steps, derived from the plant's single CasADi definition)
+advances the state by ``h``. Arrays are preallocated and time-major. The RK4 map is called
+through a CasADi ``FunctionBuffer`` writing straight into the preallocated state array, so a
+step costs about a microsecond beyond the controller itself.
+
+Events: arrival (distance to the final waypoint below ``arrival_radius_m``, or past the end of
+the last segment) stops the run when ``stop_on_arrival``; a collision (hull outline touching an
+obstacle) ends it at the first contact sample; a non-finite or diverging state (|u|, |v| >
+50 m/s, |r| > 10 rad/s) ends it with ``success = False``; so does an exception raised by the
+controller. Collision and divergence are checked on the whole trajectory in one vectorised pass
+after the loop and the result is cut at the first event, which is equivalent because the plant
+does not depend on either.
+"""
+from __future__ import annotations
+
+import importlib.metadata
+import math
+import platform
+import time as _time
+from typing import Any
+
+import numpy as np
+
+from research.result import Result
+from research.scenario import Scenario
+
+_DIVERGENCE_LIMITS = {"u": 50.0, "v": 50.0, "r": 10.0}
+
+
+def package_versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for pkg in ("shipgnc", "numpy", "scipy", "casadi", "control", "cvxpy", "osqp"):
+        try:
+            out[pkg] = importlib.metadata.version(pkg)
+        except importlib.metadata.PackageNotFoundError:
+            out[pkg] = "not installed"
+    return out
+
+
+def simulate(scenario: Scenario, controller, plant=None, *, seed: int | None = 0,
+             duration_s: float | None = None) -> Result:
+    """Run ``controller`` on ``scenario`` (plant from the scenario unless given)."""
+    from research.registry import make_plant
+    if plant is None:
+        plant = make_plant(scenario.plant, current_ned_mps=scenario.current_ned_mps)
+    sim = scenario.simulation
+    h = sim.control_period_s
+    duration = scenario.duration_s if duration_s is None else float(duration_s)
+    n_steps = int(math.floor(duration / h + 1e-9))
+    nx, nu = plant.nx, plant.nu
+    states = np.zeros((n_steps + 1, nx))
+    commands = np.zeros((n_steps + 1, nu))
+    x0, y0 = scenario.initial_position_m
+    states[0] = plant.initial_state(x0, y0, scenario.initial_heading_rad, scenario.initial_speed_mps,
+                                    scenario.initial_yaw_rate_rad_s)
+    lo, hi = plant.input_bounds()
+    lo0, hi0, lo1, hi1 = float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])
+
+    step = plant.step_function(h, sim.substeps)
+    buf, trigger = step.buffer()
+    ubuf = np.zeros(nu)
+    buf.set_arg(1, memoryview(ubuf))
+
+    wall0 = _time.perf_counter()
+    controller.reset(scenario, plant, seed)
+    observe = plant.observe
+    path = scenario.path
+    arrival_r = sim.arrival_radius_m
+    stop_on_arrival = sim.stop_on_arrival
+    info_arrays: dict[str, np.ndarray] = {}
+    status, message, success = "timeout", f"reached the scenario duration ({duration:g} s)", True
+    last = n_steps
+    for k in range(n_steps):
+        t = k * h
+        xk = states[k]
+        obs = observe(xk)
+        try:
+            command, info = controller(t, obs)
+        except Exception as exc:  # reported, never hidden
+            status, success = "controller-error", False
+            message = f"controller {getattr(controller, 'name', '?')} raised at t={t:.2f} s: {type(exc).__name__}: {exc}"
+            last = k
+            break
+        d, nc = command
+        ubuf[0] = lo0 if d < lo0 else hi0 if d > hi0 else d
+        ubuf[1] = lo1 if nc < lo1 else hi1 if nc > hi1 else nc
+        commands[k] = ubuf
+        for key, value in info.items():
+            arr = info_arrays.get(key)
+            if arr is None:
+                arr = info_arrays[key] = np.full(n_steps + 1, np.nan)
+            arr[k] = value
+        buf.set_arg(0, memoryview(xk))
+        buf.set_res(0, memoryview(states[k + 1]))
+        trigger()
+        if stop_on_arrival:
+            dist, past = path.end_distance(obs.x, obs.y)
+            if dist <= arrival_r or past >= 0.0:
+                status, message = "arrived", f"arrived at the final waypoint at t={t:.2f} s"
+                last = k + 1
+                break
+    wall = _time.perf_counter() - wall0
+
+    n = last + 1
+    if n >= 2:
+        commands[last] = commands[last - 1]
+        for arr in info_arrays.values():
+            arr[last] = arr[last - 1]
+    states, commands = states[:n], commands[:n]
+    info = {k: v[:n] for k, v in info_arrays.items()}
+    times = np.arange(n) * h
+
+    # numerical failure: first non-finite or diverging row
+    observed = plant.observe_array(states)
+    bad = ~np.all(np.isfinite(states), axis=1)
+    for key, limit in _DIVERGENCE_LIMITS.items():
+        with np.errstate(invalid="ignore"):
+            bad |= ~(np.abs(observed[key]) <= limit)
+    cut = None
+    if bad.any():
+        cut = int(np.argmax(bad))
+        status, success = "diverged", False
+        message = (f"numerical failure: state not finite or diverging at t={times[cut]:.2f} s "
+                   f"({'NaN/inf' if not np.all(np.isfinite(states[cut])) else 'exceeds limits'})")
+    clearance = np.zeros((n, len(scenario.obstacles)))
+    for j, obs_j in enumerate(scenario.obstacles):
+        clearance[:, j] = obs_j.clearance(observed["x"], observed["y"], observed["psi"],
+                                          plant.hull_length_m, plant.hull_beam_m)
+    if clearance.size:
+        with np.errstate(invalid="ignore"):
+            hit = np.any(clearance <= 0.0, axis=1)
+        if hit.any():
+            first = int(np.argmax(hit))
+            if cut is None or first < cut:
+                cut = first
+                j = int(np.argmin(clearance[first]))
+                status, success = "collided", True
+                message = f"collision with obstacles[{j}] at t={times[first]:.2f} s"
+    if cut is not None:
+        keep = cut + 1
+        states, commands, times = states[:keep], commands[:keep], times[:keep]
+        observed = {k: v[:keep] for k, v in observed.items()}
+        info = {k: v[:keep] for k, v in info.items()}
+        clearance = clearance[:keep]
+
+    cross = path.cross_track_array(observed["x"], observed["y"])
+    metadata: dict[str, Any] = {
+        "scenario": scenario.to_dict(),
+        "controller": getattr(controller, "name", type(controller).__name__),
+        "controller_params": controller.describe() if hasattr(controller, "describe") else {},
+        "plant": plant.describe(),
+        "seed": seed,
+        "control_period_s": h,
+        "substeps": sim.substeps,
+        "versions": package_versions(),
+    }
+    return Result(time=times, states=states, commands=commands, state_names=tuple(plant.state_names),
+                  input_names=tuple(plant.input_names), observed=observed, info=info,
+                  cross_track_m=cross, clearance_m=clearance, success=success, status=status,
+                  message=message, metadata=metadata, wall_time_s=wall)
