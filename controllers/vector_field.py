@@ -72,7 +72,7 @@ class VectorFieldGuidance:
         Overrides of :class:`AvoidanceSettings` (merged over the scenario's ``[avoidance]``).
     """
 
-    def __init__(self, delta_m: float = 5.16, theta_gain_per_m: float = 0.4, theta_offset: float = 1.0,
+    def __init__(self, delta_m: float = 8.0, theta_gain_per_m: float = 0.4, theta_offset: float = 1.0,
                  drift_compensation: bool = True, switch_radius_m: float = 0.0, avoidance: dict | None = None):
         if not (math.isfinite(delta_m) and delta_m > 0):
             raise ValueError(f"delta_m must be finite and > 0 m, got {delta_m!r}")

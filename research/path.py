@@ -39,6 +39,12 @@ class WaypointPath:
                 raise ValueError(f"path.waypoints_m[{i}] and [{i + 1}] coincide (segment of zero length)")
         if not (math.isfinite(self.speed_mps) and 0.0 < self.speed_mps <= 5.0):
             raise ValueError(f"path.speed_mps must be in (0, 5] m/s, got {self.speed_mps!r}")
+        segs = []
+        for (x0, y0), (x1, y1) in zip(wps[:-1], wps[1:]):
+            gamma = math.atan2(y1 - y0, x1 - x0)
+            segs.append((x0, y0, gamma, math.hypot(x1 - x0, y1 - y0), math.cos(gamma), math.sin(gamma)))
+        # derived, hot-path data (x_k, y_k, gamma_p, length, cos, sin) of every segment
+        object.__setattr__(self, "_segments", tuple(segs))
 
     @property
     def n_segments(self) -> int:
@@ -46,8 +52,7 @@ class WaypointPath:
 
     def segment(self, k: int) -> tuple[float, float, float, float]:
         """(x_k, y_k, gamma_p rad, length m) of segment k."""
-        (x0, y0), (x1, y1) = self.waypoints_m[k], self.waypoints_m[k + 1]
-        return x0, y0, math.atan2(y1 - y0, x1 - x0), math.hypot(x1 - x0, y1 - y0)
+        return self._segments[k][:4]
 
     @property
     def length_m(self) -> float:
@@ -55,8 +60,7 @@ class WaypointPath:
 
     def cross_track(self, x: float, y: float, k: int) -> tuple[float, float, float]:
         """(y_e m, along-track s m, gamma_p rad) relative to segment k, eq. (3)."""
-        x0, y0, gamma, _ = self.segment(k)
-        c, s = math.cos(gamma), math.sin(gamma)
+        x0, y0, gamma, _, c, s = self._segments[k]
         dx, dy = x - x0, y - y0
         return -dx * s + dy * c, dx * c + dy * s, gamma
 
@@ -82,10 +86,9 @@ class WaypointPath:
 
     def end_distance(self, x: float, y: float) -> tuple[float, float]:
         """(distance to final waypoint m, along-track past the end m) on the last segment."""
-        k = self.n_segments - 1
-        _, s, _ = self.cross_track(x, y, k)
+        x0, y0, _, length, c, s = self._segments[-1]
         xe, ye = self.waypoints_m[-1]
-        return math.hypot(x - xe, y - ye), s - self.segment(k)[3]
+        return math.hypot(x - xe, y - ye), (x - x0) * c + (y - y0) * s - length
 
 
 class PathTracker:
@@ -99,9 +102,10 @@ class PathTracker:
     def update(self, x: float, y: float) -> tuple[float, float, int]:
         """Advance if needed and return (y_e m, gamma_p rad, segment index)."""
         path = self.path
-        while self.k < path.n_segments - 1:
+        last = path.n_segments - 1
+        while self.k < last:
             _, s, _ = path.cross_track(x, y, self.k)
-            if s < path.segment(self.k)[3] - self.switch_radius_m:
+            if s < path._segments[self.k][3] - self.switch_radius_m:
                 break
             self.k += 1
         ye, _, gamma = path.cross_track(x, y, self.k)

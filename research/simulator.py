@@ -17,6 +17,7 @@ does not depend on either.
 """
 from __future__ import annotations
 
+import functools
 import importlib.metadata
 import math
 import platform
@@ -31,14 +32,20 @@ from research.scenario import Scenario
 _DIVERGENCE_LIMITS = {"u": 50.0, "v": 50.0, "r": 10.0}
 
 
-def package_versions() -> dict[str, str]:
+@functools.lru_cache(maxsize=1)
+def _versions() -> tuple[tuple[str, str], ...]:
     out = {"python": platform.python_version()}
     for pkg in ("shipgnc", "numpy", "scipy", "casadi", "control", "cvxpy", "osqp"):
         try:
             out[pkg] = importlib.metadata.version(pkg)
         except importlib.metadata.PackageNotFoundError:
             out[pkg] = "not installed"
-    return out
+    return tuple(out.items())
+
+
+def package_versions() -> dict[str, str]:
+    """Versions of Python and the numerical packages (read once per process)."""
+    return dict(_versions())
 
 
 def simulate(scenario: Scenario, controller, plant=None, *, seed: int | None = 0,
