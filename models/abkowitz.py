@@ -37,7 +37,8 @@ Choices where the sources are silent or inconsistent (ours, documented in docs/M
 * Sign of the rudder: the coefficient set turns the ship to port for positive delta
   (N_delta < 0); the plant input follows the Nomoto convention (positive rudder, positive yaw
   rate), so delta_Abkowitz = -delta.
-* U is floored at 1 cm/s inside the non-dimensionalisation to keep the model defined at rest.
+* U is floored at a Froude number of 1e-3 (5 mm/s for the 2.58 m hull) inside the
+  non-dimensionalisation to keep the model defined at rest.
 """
 from __future__ import annotations
 
@@ -51,7 +52,8 @@ from models.base import Observation, SymbolicPlant
 from models.esso_osaka import ESSO_OSAKA, EssoOsakaCoefficients, HullParticulars, froude_scaled_particulars
 from models.kinematics import ground_speed_and_drift, symbolic_kinematics
 
-_U_FLOOR_MPS = 0.01
+# U floor as a Froude number (1e-3 sqrt(g L)): scale-consistent, keeps the model defined at rest
+_U_FLOOR_FROUDE = 1e-3
 
 
 def self_propulsion_n_prime(c: EssoOsakaCoefficients) -> float:
@@ -82,7 +84,7 @@ def abkowitz_accelerations(ca, coef: EssoOsakaCoefficients, hull: HullParticular
     with symbolic thrust coefficients keeps the same rudder-inflow reference as the plant).
     """
     L = hull.length_m
-    U = ca.sqrt(u ** 2 + v ** 2 + _U_FLOOR_MPS ** 2)
+    U = ca.sqrt(u ** 2 + v ** 2 + _U_FLOOR_FROUDE ** 2 * 9.81 * L)
     up, vp, rp = u / U, v / U, r * L / U
     npr = 60.0 * n * hull.propeller_diameter_m / U
     uA, c = rudder_inflow(ca, hull, u, n)

@@ -160,7 +160,7 @@ class SymbolicPlant(ABC):
             xs = ca.SX.sym("x", self.nx)
             us = ca.SX.sym("u", self.nu)
             fx = self.symbolic_derivatives(xs, us)
-            cache["jac"] = ca.Function("jac", [xs, us],
+            cache["jac"] = ca.Function("jacobians", [xs, us],
                                        [ca.jacobian(fx, xs), ca.jacobian(fx, us)])
         a, b = cache["jac"](x, u)
         return np.asarray(a, dtype=float), np.asarray(b, dtype=float)
