@@ -72,10 +72,13 @@ class AvoidanceSettings:
     domain_margin_m: float = 0.5
     slow_speed_ratio: float = 0.6
     awareness_m: float = 8.0
+    gate_velocity: str = "desired"
 
     _DEG_KEYS = {"amplitude_deg": "amplitude_rad", "max_correction_deg": "max_correction_rad"}
 
     def __post_init__(self) -> None:
+        if self.gate_velocity not in ("desired", "actual"):
+            raise ValueError(f"avoidance.gate_velocity: {self.gate_velocity!r} not allowed; allowed: 'desired', 'actual'")
         for key in ("enabled", "risk_gate"):
             if not isinstance(getattr(self, key), bool):
                 raise ValueError(f"avoidance.{key}: expected true or false")
@@ -162,7 +165,8 @@ class ObstacleField:
         st = self.settings
         total = 0.0
         near = False
-        vx, vy = U * math.cos(chi), U * math.sin(chi)
+        gate_course = chi_v if st.gate_velocity == "desired" else chi
+        vx, vy = U * math.cos(gate_course), U * math.sin(gate_course)
         for i, (obs, abc, dom) in enumerate(zip(self.obstacles, self.abc, self.domains)):
             dx, dy = x - obs.center_m[0], y - obs.center_m[1]
             g = gaussian(abc, dx, dy)
