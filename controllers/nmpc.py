@@ -1,0 +1,369 @@
+"""Nonlinear MPC (``nmpc``) in CasADi: multiple shooting, RK4, soft keep-out ellipses.
+
+Control model (our choice, docs/BASELINES.md): the paper's design Nomoto model, eq. (7), on the
+kinematics of eq. (5) with the current estimated from the observation, i.e. the same knowledge
+the vector-field + SMC stack is designed with::
+
+    x_dot = u cos(psi) - v sin(psi) + V_cx,  y_dot = u sin(psi) + v cos(psi) + V_cy,  psi_dot = r,
+    r_dot = (K delta + b^ - n3 r^3 - n1 r) / T,             delta_prev+ = delta
+
+u, v are the measured surge and sway speeds (held over the horizon: the drift angle enters as
+the paper's -beta does in eq. 11), b^ the yaw-bias estimate of
+:class:`controllers.ltv_mpc.YawBiasObserver` (offset-free tracking despite the mismatch with the
+course-unstable tanker-model) and ``delta_prev`` an augmented state carrying the previous rudder
+command so that the rudder-rate limit is a constraint of a single stage (required by fatrop's
+stage structure). State z = (x, y, psi, r, delta_prev), input w = (delta, s_1..s_M): the rudder
+and one L1 slack per obstacle.
+
+    min  sum_k  q_y y_e,k^2 + q_chi (1 - cos chi~_k) + r_d (delta_k/dmax)^2 + r_dd (ddelta_k/(rate dt))^2
+                + rho sum_j s_kj                    (exact penalty: s = 0 whenever feasible)
+    s.t. z_{k+1} = RK4(z_k, delta_k),  z_0 = z_meas, |delta_k| <= dmax,
+         |delta_k - delta_prev,k| <= rate dt_k  (dt_0 = control period),
+         || E_j (p_k - c_j) || - 1 >= -s_kj,  s_kj >= 0          (keep-out ellipse j)
+
+with y_e,k the cross-track error (eq. 3) to the segment predicted for stage k and chi~ the
+course error (cos chi~ from the ground velocity, so no angle wrapping). The keep-out ellipse of
+obstacle j is its conflict position (:class:`controllers.velocity_obstacle.ConflictDomain`, the
+obstacle grown by the hull half-diagonal and a margin), the same region the VO gate of the
+paper's stack uses. The NLP is built once (cached on the controller by its structure) and each
+step only updates the parameter vector and the warm start (previous primal-dual solution,
+shifted by one control period). A failed solve (solver status not success, or an exception)
+applies the previous plan shifted by one period and is counted in ``info['solve_failed']``.
+
+Solvers: ``"ipopt"`` (warm-started interior point), ``"fatrop"`` (structure-exploiting IP,
+stage structure detected automatically), ``"sqpmethod"`` (SQP with CasADi's qrqp QP solver).
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import casadi as ca
+import numpy as np
+
+from controllers.ltv_mpc import LowPass, YawBiasObserver, current_estimate
+from controllers.smc import SpeedPI
+from controllers.velocity_obstacle import ConflictDomain
+from models.base import rk4_map
+from models.nomoto import PAPER_NOMOTO, NomotoParams
+from research.path import PathTracker
+
+NZ = 5
+SOLVERS = ("ipopt", "fatrop", "sqpmethod")
+
+
+def ellipse_matrix(domain: ConflictDomain) -> tuple[float, float, float]:
+    """(m11, m12, m22) of M with d^T M d = 1 on the ConfP ellipse (North-East, m^-2)."""
+    c, s = math.cos(domain.orientation_rad), math.sin(domain.orientation_rad)
+    ia, ib = 1.0 / domain.semi_major_m ** 2, 1.0 / domain.semi_minor_m ** 2
+    return c * c * ia + s * s * ib, c * s * (ia - ib), s * s * ia + c * c * ib
+
+
+def build_nlp(model: NomotoParams, horizon: int, dt_s: float, n_obs: int, weights: tuple, rudder_max: float,
+              rate_max: float, slack_penalty: float) -> dict:
+    """Symbolic NLP of the module docstring: dict(nlp=..., sizes, equality flags)."""
+    N, nw = horizon, 1 + n_obs
+    qy, qchi, rd, rdd, tf = weights
+    zs, ws_ = ca.SX.sym("z", NZ), ca.SX.sym("d")
+    pm = ca.SX.sym("pm", 5)  # u, v, V_cx, V_cy, b
+    U, V, vcx, vcy, b = pm[0], pm[1], pm[2], pm[3], pm[4]
+
+    def f(z, d):
+        psi, r = z[2], z[3]
+        rdot = (model.K_per_s * d + model.b0_rad_s + b - model.n3_s2_per_rad2 * r ** 3 - model.n1 * r) / model.T_s
+        return ca.vertcat(U * ca.cos(psi) - V * ca.sin(psi) + vcx, U * ca.sin(psi) + V * ca.cos(psi) + vcy,
+                          r, rdot, 0.0)
+
+    zn = rk4_map(f, zs, ws_, dt_s, 1)
+    zn[4] = ws_
+    F = ca.Function("F", [zs, ws_, pm], [zn])
+    p_init = ca.SX.sym("z0", NZ)
+    p_path = ca.SX.sym("path", 4, N + 1)       # x_k, y_k, cos gamma, sin gamma per stage
+    p_obs = ca.SX.sym("obs", 5, max(n_obs, 1))  # c_x, c_y, m11, m12, m22
+    params = ca.vertcat(p_init, pm, ca.vec(p_path), ca.vec(p_obs))
+    w, g, eq, J = [], [], [], 0
+    Z = [ca.SX.sym(f"z{k}", NZ) for k in range(N + 1)]
+    W = [ca.SX.sym(f"w{k}", nw) for k in range(N)]
+
+    def stage_track(z, k):
+        px, py, cg, sg = p_path[0, k], p_path[1, k], p_path[2, k], p_path[3, k]
+        ye = -(z[0] - px) * sg + (z[1] - py) * cg
+        gx = U * ca.cos(z[2]) - V * ca.sin(z[2]) + vcx
+        gy = U * ca.sin(z[2]) + V * ca.cos(z[2]) + vcy
+        cos_err = (gx * cg + gy * sg) / ca.sqrt(gx ** 2 + gy ** 2 + 1e-6)
+        return qy * ye ** 2 + qchi * 2.0 * (1.0 - cos_err)
+
+    for k in range(N):
+        z, wk = Z[k], W[k]
+        w += [z, wk]
+        d = wk[0]
+        if k == 0:
+            g.append(z - p_init)
+            eq += [True] * NZ
+        g.append(Z[k + 1] - F(z, d, pm))
+        eq += [True] * NZ
+        g.append(d - z[4])
+        eq.append(False)
+        for j in range(n_obs):
+            dx, dy = z[0] - p_obs[0, j], z[1] - p_obs[1, j]
+            q = p_obs[2, j] * dx * dx + 2 * p_obs[3, j] * dx * dy + p_obs[4, j] * dy * dy
+            g.append(ca.sqrt(q + 1e-9) - 1.0 + wk[1 + j])
+            eq.append(False)
+            J += slack_penalty * wk[1 + j]
+        J += (stage_track(z, k) if k > 0 else 0) + rd * (d / rudder_max) ** 2 \
+            + rdd * ((d - z[4]) / (rate_max * dt_s)) ** 2
+    w.append(Z[N])
+    J += tf * stage_track(Z[N], N)
+    return {"nlp": {"x": ca.vertcat(*w), "p": params, "f": J, "g": ca.vertcat(*g)}, "equality": eq,
+            "nw": nw, "F": F}
+
+
+def make_solver(name: str, nlp: dict, equality: list, max_iter: int, warm: bool):
+    """CasADi nlpsol for ``name`` with quiet, warm-start friendly options."""
+    if name == "ipopt":
+        opts = {"ipopt": {"print_level": 0, "sb": "yes", "max_iter": max_iter, "tol": 1e-6,
+                          "acceptable_tol": 1e-4, "acceptable_iter": 5},
+                "print_time": False, "error_on_fail": False}
+        if warm:
+            opts["ipopt"].update({"warm_start_init_point": "yes", "warm_start_bound_push": 1e-6,
+                                  "warm_start_mult_bound_push": 1e-6, "warm_start_slack_bound_push": 1e-6,
+                                  "mu_init": 1e-3})
+        return ca.nlpsol("nmpc", "ipopt", nlp, opts)
+    if name == "fatrop":
+        opts = {"structure_detection": "auto", "equality": equality, "print_time": False,
+                "error_on_fail": False, "fatrop": {"print_level": 0, "max_iter": max_iter, "tol": 1e-6}}
+        if warm:
+            opts["fatrop"].update({"mu_init": 1e-3, "bound_push": 1e-4})
+        return ca.nlpsol("nmpc", "fatrop", nlp, opts)
+    if name == "sqpmethod":
+        opts = {"qpsol": "qrqp", "print_header": False, "print_iteration": False, "print_status": False,
+                "print_time": False, "error_on_fail": False, "max_iter": max_iter,
+                "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False},
+                "convexify_strategy": "regularize", "tol_pr": 1e-6, "tol_du": 1e-6}
+        return ca.nlpsol("nmpc", "sqpmethod", nlp, opts)
+    raise ValueError(f"solver {name!r} unknown; allowed: {', '.join(SOLVERS)}")
+
+
+class NMPC:
+    """NMPC path follower with obstacle keep-out (``nmpc``); see the module docstring.
+
+    Parameters
+    ----------
+    horizon : int
+        N shooting intervals (default 40).
+    dt_s : float
+        Shooting interval (s); default 0.5 s, so N = 40 sees 20 s (about 4 ship lengths) ahead.
+    solver : str
+        "ipopt", "fatrop" or "sqpmethod".
+    q_cross : float
+        Weight on y_e^2 (1/m^2). q_course: on 2 (1 - cos chi~). r_rudder, r_rudder_rate: on the
+        rudder (per delta_max) and rudder increment (per rate_max dt), squared.
+    terminal_factor : float
+        Weight multiplier of the terminal tracking term.
+    margin_m : float
+        Keep-out margin beyond obstacle + hull half-diagonal (m).
+    slack_penalty : float
+        rho of the L1 exact penalty on the keep-out slacks.
+    max_iter : int
+        Iteration limit per solve; reaching it counts as a failure.
+    warm_start : bool
+        Use the shifted previous solution (False: cold start from a roll-out, every step).
+    model : NomotoParams
+        Design model (default: the paper's).
+    """
+
+    name = "nmpc"
+
+    def __init__(self, horizon: int = 40, dt_s: float = 0.5, solver: str = "ipopt", q_cross: float = 1.0,
+                 q_course: float = 4.0, r_rudder: float = 0.1, r_rudder_rate: float = 0.5,
+                 terminal_factor: float = 5.0, margin_m: float = 0.5, slack_penalty: float = 1000.0,
+                 max_iter: int = 100, warm_start: bool = True, model: NomotoParams | dict = PAPER_NOMOTO,
+                 bias_gain: float = 0.3, sway_filter_s: float = 0.0, switch_radius_m: float = 0.0):
+        if isinstance(model, dict):
+            model = NomotoParams(**model)
+        if not (math.isfinite(sway_filter_s) and sway_filter_s >= 0.0):
+            raise ValueError(f"sway_filter_s must be finite and >= 0, got {sway_filter_s!r}")
+        self.sway_filter_s = sway_filter_s
+        if solver not in SOLVERS:
+            raise ValueError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
+        if not (isinstance(horizon, int) and 2 <= horizon <= 400):
+            raise ValueError(f"horizon must be an integer in [2, 400], got {horizon!r}")
+        if not (math.isfinite(dt_s) and 0.0 < dt_s <= 5.0):
+            raise ValueError(f"dt_s must be in (0, 5] s, got {dt_s!r}")
+        for key, v in (("q_cross", q_cross), ("q_course", q_course), ("r_rudder", r_rudder),
+                       ("r_rudder_rate", r_rudder_rate), ("terminal_factor", terminal_factor),
+                       ("margin_m", margin_m), ("slack_penalty", slack_penalty)):
+            if not (math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"{key} must be finite and >= 0, got {v!r}")
+        if not (isinstance(max_iter, int) and max_iter >= 1):
+            raise ValueError(f"max_iter must be an integer >= 1, got {max_iter!r}")
+        self.horizon, self.dt_s, self.solver_name, self.model = horizon, dt_s, solver, model
+        self.weights = (q_cross, q_course, r_rudder, r_rudder_rate, terminal_factor)
+        self.margin_m, self.slack_penalty, self.max_iter = margin_m, slack_penalty, max_iter
+        self.warm_start, self.bias_gain, self.switch_radius_m = warm_start, bias_gain, switch_radius_m
+        self.params = {"horizon": horizon, "dt_s": dt_s, "solver": solver, "q_cross": q_cross,
+                       "q_course": q_course, "r_rudder": r_rudder, "r_rudder_rate": r_rudder_rate,
+                       "terminal_factor": terminal_factor, "margin_m": margin_m,
+                       "slack_penalty": slack_penalty, "max_iter": max_iter, "warm_start": warm_start,
+                       "bias_gain": bias_gain, "sway_filter_s": sway_filter_s, "control_model": "nomoto+kinematics",
+                       "model": {"T_s": model.T_s, "K_per_s": model.K_per_s,
+                                 "n3_s2_per_rad2": model.n3_s2_per_rad2, "n1": model.n1}}
+        self._cache: dict = {}
+
+    def describe(self) -> dict:
+        return {"name": self.name, **self.params}
+
+    def reset(self, scenario, plant, seed=None) -> None:
+        act = plant.actuators
+        self.h = scenario.simulation.control_period_s
+        self.rudder_max, self.rate_max = act.rudder_max_rad, act.rudder_rate_max_rad_s
+        n_obs = len(scenario.obstacles)
+        key = (n_obs, self.rudder_max, self.rate_max)
+        if key not in self._cache:  # the NLP and solver are built once per structure
+            built = build_nlp(self.model, self.horizon, self.dt_s, n_obs, self.weights, self.rudder_max,
+                              self.rate_max, self.slack_penalty)
+            built["solver"] = make_solver(self.solver_name, built["nlp"], built["equality"], self.max_iter,
+                                          self.warm_start)
+            # first step (and after a failure) starts cold: warm-start options need a good guess
+            built["cold"] = (make_solver(self.solver_name, built["nlp"], built["equality"], self.max_iter, False)
+                             if self.warm_start else built["solver"])
+            built["ng"] = int(built["nlp"]["g"].shape[0])
+            built["nx"] = int(built["nlp"]["x"].shape[0])
+            self._cache[key] = built
+        self.built_ = b = self._cache[key]
+        self.solver_, self.cold_solver_ = b["solver"], b["cold"]
+        N, nw = self.horizon, b["nw"]
+        stride = NZ + nw
+        self._iz = np.array([[k * stride + i for i in range(NZ)] for k in range(N)] + [[N * stride + i for i in range(NZ)]])
+        self._id = np.arange(N) * stride + NZ
+        lbx, ubx = np.full(b["nx"], -np.inf), np.full(b["nx"], np.inf)
+        lbx[self._id], ubx[self._id] = -self.rudder_max, self.rudder_max
+        for j in range(n_obs):
+            lbx[self._id + 1 + j] = 0.0
+        self.lbx, self.ubx = lbx, ubx
+        lbg, ubg = np.zeros(b["ng"]), np.zeros(b["ng"])
+        rows_per_stage = NZ + 1 + n_obs
+        self._rate_rows = np.array([NZ + k * rows_per_stage + NZ for k in range(N)])
+        for k in range(N):
+            r0 = NZ + k * rows_per_stage + NZ
+            step = self.rate_max * (self.h if k == 0 else self.dt_s)
+            lbg[r0], ubg[r0] = -step, step
+            lbg[r0 + 1:r0 + 1 + n_obs], ubg[r0 + 1:r0 + 1 + n_obs] = 0.0, np.inf
+        self.lbg, self.ubg = lbg, ubg
+        hull_half_diag = 0.5 * math.hypot(plant.hull_length_m, plant.hull_beam_m)
+        obs_par = np.zeros((5, max(n_obs, 1)))
+        obs_par[2, :] = obs_par[4, :] = 1e-6
+        obs_par[0, :] = 1e6
+        for j, o in enumerate(scenario.obstacles):
+            dom = ConflictDomain.around(o, hull_half_diag + self.margin_m)
+            obs_par[:, j] = (*o.center_m, *ellipse_matrix(dom))
+        self.obs_par = obs_par.ravel(order="F")
+        self.path = scenario.path
+        self.tracker = PathTracker(scenario.path, self.switch_radius_m)
+        self.speed = SpeedPI()
+        self.speed.reset(plant, self.h)
+        self.U_d = scenario.path.speed_mps
+        self.observer = YawBiasObserver(self.model, self.bias_gain)
+        self.observer.reset(self.h, self.rudder_max)
+        self.sway = LowPass(self.sway_filter_s, self.h)
+        self.last_cmd = 0.0
+        self.sol_ = None  # previous successful (x, lam_x, lam_g)
+        self.stats_ = []
+
+    # -- helpers ---------------------------------------------------------------------------
+    def _rollout(self, z0: np.ndarray, pm: np.ndarray) -> np.ndarray:
+        F = self.built_["F"]
+        zs = np.zeros((self.horizon + 1, NZ))
+        zs[0] = z0
+        for k in range(self.horizon):
+            zs[k + 1] = np.asarray(F(zs[k], z0[4], pm)).ravel()
+        return zs
+
+    def _stage_path(self, zs: np.ndarray, k0: int) -> np.ndarray:
+        """Segment of each stage from the predicted positions (switching by along-track)."""
+        path, out, k = self.path, np.zeros((4, self.horizon + 1)), k0
+        for i in range(self.horizon + 1):
+            while k < path.n_segments - 1:
+                x0, y0, gam, length = path.segment(k)
+                if (zs[i, 0] - x0) * math.cos(gam) + (zs[i, 1] - y0) * math.sin(gam) < length - self.switch_radius_m:
+                    break
+                k += 1
+            x0, y0, gam, _ = path.segment(k)
+            out[:, i] = (x0, y0, math.cos(gam), math.sin(gam))
+        return out.ravel(order="F")
+
+    def _guess(self, z0, pm):
+        """Shifted previous solution (interpolated by one control period), else a roll-out."""
+        b = self.built_
+        if self.sol_ is None or not self.warm_start:
+            w = np.zeros(b["nx"])
+            zs = self._rollout(z0, pm)
+            w[self._iz.ravel()] = zs.ravel()
+            w[self._id] = z0[4]
+            return w, None, None, zs
+        x, lam_x, lam_g = self.sol_
+        frac = self.h / self.dt_s
+        w = x.copy()
+        zs = x[self._iz]
+        zs_new = zs.copy()
+        zs_new[:-1] = (1 - frac) * zs[:-1] + frac * zs[1:]
+        zs_new[0] = z0
+        w[self._iz.ravel()] = zs_new.ravel()
+        return w, lam_x, lam_g, zs_new
+
+    def __call__(self, t, obs):
+        t0 = time.perf_counter()
+        y_e, gamma, seg = self.tracker.update(obs.x, obs.y)
+        b_hat = self.observer.update(obs.r, obs.delta)
+        vcx, vcy = current_estimate(obs)
+        pm = np.array([max(obs.u, 0.05), self.sway.update(obs.v), vcx, vcy, b_hat])
+        z0 = np.array([obs.x, obs.y, obs.psi, obs.r, self.last_cmd])
+        w0, lam_x, lam_g, zs = self._guess(z0, pm)
+        p = np.concatenate([z0, pm, self._stage_path(zs, seg), self.obs_par])
+        args = {"x0": w0, "p": p, "lbx": self.lbx, "ubx": self.ubx, "lbg": self.lbg, "ubg": self.ubg}
+        if lam_x is not None:
+            args["lam_x0"], args["lam_g0"] = lam_x, lam_g
+        solver = self.solver_ if lam_x is not None else self.cold_solver_
+        ts = time.perf_counter()
+        try:
+            sol = solver(**args)
+            stats = solver.stats()
+            ok = bool(stats.get("success", False))
+            iters = float(stats.get("iter_count", np.nan))
+        except RuntimeError:
+            ok, iters, sol = False, float("nan"), None
+        solve_s = time.perf_counter() - ts
+        x = np.asarray(sol["x"]).ravel() if sol is not None else None
+        if ok and np.all(np.isfinite(x)):
+            self.sol_ = (x, np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
+            delta, failed = float(x[self._id[0]]), 0.0
+            self._plan_age = 0
+        else:
+            failed = 1.0
+            delta = self._fallback()
+        step = self.rate_max * self.h
+        delta = min(max(delta, self.last_cmd - step, -self.rudder_max), self.last_cmd + step, self.rudder_max)
+        self.last_cmd = delta
+        n_c = self.speed(obs.u, self.U_d)
+        plan = self.sol_[0] if self.sol_ is not None else w0
+        psi_next = plan[self._iz[1, 2]]
+        slack = float(np.sum(plan[self._id[:, None] + 1 + np.arange(self.built_["nw"] - 1)])) \
+            if self.built_["nw"] > 1 else 0.0
+        info = {"y_e": y_e, "gamma_p": gamma, "segment": float(seg), "psi_d": math.remainder(psi_next, 2 * math.pi),
+                "U_d": self.U_d, "b_hat": b_hat, "solve_time_s": solve_s, "solve_failed": failed,
+                "nlp_iterations": iters, "slack_sum": slack, "step_time_s": time.perf_counter() - t0}
+        return (delta, n_c), info
+
+    def _fallback(self) -> float:
+        """The previous plan's rudder one control period later (or hold the last command)."""
+        if self.sol_ is None:
+            return self.last_cmd
+        self._plan_age = getattr(self, "_plan_age", 0) + 1
+        t_plan = self._plan_age * self.h
+        grid = np.arange(self.horizon) * self.dt_s
+        return float(np.interp(t_plan, grid, self.sol_[0][self._id]))
+
+
+def make_nmpc(**params) -> NMPC:
+    """Build ``nmpc`` (keyword parameters of :class:`NMPC`)."""
+    return NMPC(**params)
