@@ -14,6 +14,8 @@ COMMAND_MODULES = (
     "research.commands.catalog",
     "research.commands.run",
     "research.commands.paper",
+    "research.commands.manoeuvre",
+    "research.commands.identify",
 )
 
 

@@ -1,0 +1,100 @@
+"""``shipgnc identify nomoto TRAIN.csv [--validate OTHER.csv] [--method NAME] [--free-n1] [--json] [--out DIR]``.
+
+Estimates K, T, n3 (n1) and b0 of eq. (7) from a test log in the CSV format of
+:mod:`models.testlog` (:class:`models.identification.nomoto.NomotoFit`). ``--json`` prints one
+object with K (1/s), T (s), n3 (s^2/rad^2), b0 (rad/s), their standard errors, the method and,
+with ``--validate``, ``validation_heading_rms_deg`` (free-run simulation of the validation test
+from its first sample) and ``validation_one_step_rms_deg``. ``--out DIR`` writes the estimate
+(JSON) and a training/validation figure (PDF + PNG + CSV). A bad log exits with status 2 and
+writes nothing.
+"""
+from __future__ import annotations
+
+import json
+import math
+import tempfile
+from pathlib import Path
+
+
+def register(sub) -> None:
+    p = sub.add_parser("identify", help="identify a ship model from manoeuvring-test logs")
+    which = p.add_subparsers(dest="model", required=True)
+    q = which.add_parser("nomoto", help="first-order nonlinear Nomoto model, eq. (7)")
+    q.add_argument("train", help="training log (CSV: time_s, rudder_deg, heading_deg, ...)")
+    q.add_argument("--validate", default=None, help="validation log (another test)")
+    q.add_argument("--method", default="shooting", help="shooting (default) or ls")
+    q.add_argument("--free-n1", action="store_true", help="let the sign of n1 follow the data")
+    q.add_argument("--json", action="store_true", help="print exactly one JSON object")
+    q.add_argument("--out", default=None, help="write the estimate (JSON) and a figure here")
+    q.set_defaults(func=run_nomoto)
+
+
+def run_nomoto(args) -> int:
+    from models.identification.nomoto import METHODS, NomotoFit
+    from models.testlog import read_log
+    from research.result import jsonable
+    if args.method not in METHODS:
+        raise ValueError(f"--method: {args.method!r} unknown; allowed: {', '.join(METHODS)}")
+    train = read_log(args.train)
+    valid = read_log(args.validate) if args.validate else None
+    fit = NomotoFit(method=args.method, free_n1=args.free_n1).fit(train)
+    summary = fit.summary()
+    summary["train_log"] = str(args.train)
+    if valid is not None:
+        summary["validate_log"] = str(args.validate)
+        summary["validation_heading_rms_deg"] = math.degrees(fit.heading_rms(valid))
+        summary["validation_one_step_rms_deg"] = math.degrees(fit.heading_rms(valid, one_step=True))
+    if args.out:
+        write_outputs(fit, train, valid, summary, Path(args.out))
+    if args.json:
+        print(json.dumps(jsonable(summary), allow_nan=False))
+    else:
+        for key, value in summary.items():
+            print(f"{key:>30}: {value:.6g}" if isinstance(value, float) else f"{key:>30}: {value}")
+    return 0
+
+
+def write_outputs(fit, train, valid, summary: dict, out: Path) -> list[Path]:
+    """``nomoto_fit.json`` and ``nomoto_fit.{pdf,png,csv}`` via a temporary folder."""
+    from research.result import atomic_write_text, jsonable
+    out.mkdir(parents=True, exist_ok=True)
+    moved = []
+    with tempfile.TemporaryDirectory(dir=out, prefix=".tmp-") as tmp:
+        tmp = Path(tmp)
+        atomic_write_text(tmp / "nomoto_fit.json", json.dumps(jsonable(summary), indent=2, allow_nan=False))
+        produced = [tmp / "nomoto_fit.json"] + plot_fit(fit, train, valid, tmp / "nomoto_fit")
+        for path in produced:
+            path.replace(out / path.name)
+            moved.append(out / path.name)
+    return moved
+
+
+def plot_fit(fit, train, valid, stem: Path) -> list[Path]:
+    """Measured vs predicted heading (free run and one-step) on the training and validation logs."""
+    import numpy as np
+    from research.plotting import figure, save
+    from research.result import atomic_write_text
+    logs = [("training", train)] + ([("validation", valid)] if valid is not None else [])
+    fig, axes = figure(1, len(logs), size=(3.6 * len(logs), 3.0), squeeze=False)
+    rows = []
+    for ax, (label, log) in zip(axes[0], logs):
+        free = fit.predict(log)
+        one = fit.predict(log, one_step=True)
+        ax.plot(log.time_s, np.degrees(log.heading_rad), "k-", lw=0.8, label="measured")
+        ax.plot(log.time_s, np.degrees(free), "b--", label="simulated")
+        ax.plot(log.time_s, np.degrees(one), "r:", label="one-step")
+        ax.plot(log.time_s, np.degrees(log.rudder_rad), color="0.6", lw=0.7, label=r"$\delta$")
+        rms = math.degrees(float(np.sqrt(np.mean((free - log.heading_rad) ** 2))))
+        ax.set_title(f"{label}: RMS {rms:.2f} deg", fontsize=9)
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("heading, rudder (deg)")
+        ax.legend(fontsize=7)
+        for k in range(log.n):
+            rows.append(f"{label},{log.time_s[k]:.6g},{math.degrees(log.rudder_rad[k]):.8g},"
+                        f"{math.degrees(log.heading_rad[k]):.8g},{math.degrees(free[k]):.8g},"
+                        f"{math.degrees(one[k]):.8g}")
+    stem = Path(stem)
+    csv = stem.with_suffix(".csv")
+    atomic_write_text(csv, "record,time_s,rudder_deg,heading_deg,simulated_heading_deg,"
+                           "one_step_heading_deg\n" + "\n".join(rows) + "\n")
+    return save(fig, stem) + [csv]

@@ -1,0 +1,131 @@
+"""``shipgnc manoeuvre {zigzag,turning,pullout} --plant NAME --angle DEG [--out DIR] [--plot] [--json]``.
+
+Runs one standard manoeuvre (:mod:`models.manoeuvres`) and prints its ITTC figures of merit
+(degrees, seconds, metres). ``--out DIR`` writes the record as a test log in the CSV format of
+:mod:`models.testlog` (``KIND_PLANT_ANGLE.csv``) and the figures as JSON; ``--plot`` adds a
+PDF + PNG figure (in ``--out`` or ``./out``). Everything is written to a temporary folder first.
+"""
+from __future__ import annotations
+
+import json
+import math
+import tempfile
+from pathlib import Path
+
+
+def register(sub) -> None:
+    p = sub.add_parser("manoeuvre", help="run a zigzag, turning-circle or pull-out test on a plant")
+    p.add_argument("kind", choices=("zigzag", "turning", "pullout"), help="the test")
+    p.add_argument("--plant", default="tanker-model", help="plant name (default tanker-model)")
+    p.add_argument("--angle", type=float, default=None,
+                   help="rudder angle a (deg); default 20 (zigzag, pull-out), 35 (turning)")
+    p.add_argument("--heading-angle", type=float, default=None,
+                   help="zigzag heading switch b (deg), default = --angle")
+    p.add_argument("--speed", type=float, default=0.5, help="approach speed (m/s), default 0.5")
+    p.add_argument("--duration", type=float, default=None, help="record length (s); default automatic")
+    p.add_argument("--dt", type=float, default=0.1, help="sampling period (s), default 0.1")
+    p.add_argument("--port-first", action="store_true", help="zigzag: first rudder to port")
+    p.add_argument("--noise-deg", type=float, default=0.0,
+                   help="heading measurement noise (deg, std) added to the written log")
+    p.add_argument("--seed", type=int, default=0, help="seed of the measurement noise")
+    p.add_argument("--out", default=None, help="write the log (CSV) and figures (JSON) here")
+    p.add_argument("--plot", action="store_true", help="draw the test (PDF + PNG)")
+    p.add_argument("--json", action="store_true", help="print exactly one JSON object")
+    p.set_defaults(func=run)
+
+
+def make_manoeuvre(kind: str, plant, angle_deg: float | None, heading_deg: float | None = None,
+                   speed_mps: float = 0.5, duration_s: float | None = None, dt_s: float = 0.1,
+                   port_first: bool = False):
+    """Run the named test; raises ValueError on bad settings."""
+    from models import manoeuvres
+    if not (math.isfinite(speed_mps) and 0 < speed_mps <= 5.0):
+        raise ValueError(f"--speed: {speed_mps!r} out of range (0, 5] m/s")
+    if kind == "zigzag":
+        return manoeuvres.zigzag(plant, 20.0 if angle_deg is None else angle_deg, heading_deg,
+                                 speed_mps=speed_mps, duration_s=duration_s, dt_s=dt_s,
+                                 first_side=-1 if port_first else 1)
+    if kind == "turning":
+        return manoeuvres.turning_circle(plant, 35.0 if angle_deg is None else angle_deg,
+                                         speed_mps=speed_mps, duration_s=duration_s, dt_s=dt_s)
+    if kind == "pullout":
+        kw = {} if duration_s is None else {"turn_s": duration_s / 2, "release_s": duration_s / 2}
+        return manoeuvres.pull_out(plant, 20.0 if angle_deg is None else angle_deg,
+                                   speed_mps=speed_mps, dt_s=dt_s, **kw)
+    raise ValueError(f"kind: {kind!r} unknown; allowed: zigzag, turning, pullout")
+
+
+def run(args) -> int:
+    from research.registry import make_plant, plant_names
+    from research.result import jsonable
+    if args.plant not in plant_names():
+        raise ValueError(f"--plant: {args.plant!r} unknown; allowed: {', '.join(plant_names())}")
+    if not (math.isfinite(args.noise_deg) and args.noise_deg >= 0):
+        raise ValueError(f"--noise-deg: must be >= 0, got {args.noise_deg!r}")
+    plant = make_plant(args.plant)
+    result = make_manoeuvre(args.kind, plant, args.angle, args.heading_angle, args.speed,
+                            args.duration, args.dt, args.port_first)
+    figures = result.figures_deg()
+    a = math.degrees(result.settings["rudder_rad"])
+    stem = f"{args.kind}_{args.plant}_{abs(a):g}"
+    if args.kind == "zigzag":
+        stem = f"zigzag_{args.plant}_{a:g}-{math.degrees(result.settings['heading_rad']):g}" + (
+            "_port" if args.port_first else "")
+    if args.out or args.plot:
+        write_outputs(result, Path(args.out or "out"), stem, args.plot,
+                      math.radians(args.noise_deg), args.seed)
+    summary = {"test": args.kind, "plant": args.plant, "rudder_deg": a, "speed_mps": args.speed,
+               "duration_s": float(result.time[-1]), **figures}
+    if args.kind == "zigzag":
+        summary["heading_switch_deg"] = math.degrees(result.settings["heading_rad"])
+    if args.json:
+        print(json.dumps(jsonable(summary), allow_nan=False))
+    else:
+        for key, value in summary.items():
+            print(f"{key:>28}: {value:.6g}" if isinstance(value, float) else f"{key:>28}: {value}")
+    return 0
+
+
+def write_outputs(result, out: Path, stem: str, plot: bool, noise_rad: float = 0.0, seed: int = 0) -> list[Path]:
+    """Log CSV + figures JSON (+ plot) into ``out`` via a temporary folder."""
+    from models.testlog import write_log
+    from research.result import atomic_write_text, jsonable
+    out.mkdir(parents=True, exist_ok=True)
+    moved = []
+    with tempfile.TemporaryDirectory(dir=out, prefix=".tmp-") as tmp:
+        tmp = Path(tmp)
+        log = result.to_log(heading_noise_rad=noise_rad, seed=seed)
+        comment = (f"shipgnc manoeuvre {result.kind} on {result.plant_name}; settings (SI, rad): "
+                   f"{json.dumps(jsonable(result.settings))}")
+        produced = [write_log(tmp / f"{stem}.csv", log, comment)]
+        meta = {"kind": result.kind, "plant": result.plant_name, "settings": result.settings,
+                "figures": result.figures_deg()}
+        atomic_write_text(tmp / f"{stem}.json", json.dumps(jsonable(meta), indent=2, allow_nan=False))
+        produced.append(tmp / f"{stem}.json")
+        if plot:
+            produced += plot_manoeuvre(result, tmp / stem)
+        for path in produced:
+            path.replace(out / path.name)
+            moved.append(out / path.name)
+    return moved
+
+
+def plot_manoeuvre(result, stem: Path) -> list[Path]:
+    """Heading and rudder against time, and the track (East/North)."""
+    import numpy as np
+    from research.plotting import figure, save
+    fig, axes = figure(1, 2, size=(7.2, 3.2))
+    t = result.time
+    ax = axes[0]
+    ax.plot(t, np.degrees(result.observed["psi"] - result.observed["psi"][0]), label=r"$\Delta\psi$")
+    ax.plot(t, np.degrees(result.observed["delta"]), "--", label=r"$\delta$")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("heading change, rudder (deg)")
+    ax.legend()
+    ax = axes[1]
+    ax.plot(result.observed["y"], result.observed["x"])
+    ax.set_xlabel("East y (m)")
+    ax.set_ylabel("North x (m)")
+    ax.set_aspect("equal", adjustable="datalim")
+    fig.suptitle(f"{result.kind} on {result.plant_name}")
+    return save(fig, stem)
