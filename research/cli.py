@@ -16,6 +16,8 @@ COMMAND_MODULES = (
     "research.commands.paper",
     "research.commands.manoeuvre",
     "research.commands.identify",
+    "research.commands.analyze",
+    "research.commands.campaign",
 )
 
 

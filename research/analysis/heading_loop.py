@@ -280,3 +280,71 @@ def rate_limit_describing_function(amplitude_rad: float, omega_rad_s: float, tim
     s = 2.0 * np.mean(out[last] * np.sin(omega_rad_s * t[last]))
     c = 2.0 * np.mean(out[last] * np.cos(omega_rad_s * t[last]))
     return math.hypot(s, c) / amplitude_rad, math.atan2(c, s)
+
+
+def plot_bode(loop: HeadingLoop, m: Margins, stem, omega=None) -> list:
+    """Bode diagram of L with the crossovers marked; writes ``stem.pdf/.png`` and ``stem.csv``."""
+    import pandas as pd
+
+    from research.plotting import figure, save
+    w = np.logspace(-3, 2.5, 800) if omega is None else np.asarray(omega, dtype=float)
+    resp = frequency_response(loop.open_loop, w)
+    mag_db = 20.0 * np.log10(np.abs(resp))
+    phase_deg = np.degrees(np.unwrap(np.angle(resp)))
+    # unwrap keeps continuity; shift by whole turns so the crossover phase sits in (-360, 0]
+    if math.isfinite(m.crossover_rad_s):
+        k = int(np.argmin(np.abs(w - m.crossover_rad_s)))
+        phase_deg -= 360.0 * math.ceil(phase_deg[k] / 360.0)
+    fig, (ax1, ax2) = figure(2, 1, size=(6.4, 4.6), sharex=True)
+    ax1.semilogx(w, mag_db)
+    ax1.axhline(0.0, color="0.5", lw=0.7)
+    ax1.set_ylabel("|L| (dB)")
+    ax2.semilogx(w, phase_deg)
+    ax2.axhline(-180.0, color="0.5", lw=0.7)
+    ax2.set_ylabel("arg L (deg)")
+    ax2.set_xlabel("frequency (rad/s)")
+    if math.isfinite(m.crossover_rad_s):
+        for ax in (ax1, ax2):
+            ax.axvline(m.crossover_rad_s, color="C1", ls="--", lw=0.8)
+        ax1.annotate(f"$\\omega_c$ = {m.crossover_rad_s:.3g} rad/s, PM = {m.phase_margin_deg:.1f} deg",
+                     (m.crossover_rad_s, 0.0), xytext=(5, 8), textcoords="offset points", fontsize=7)
+    if math.isfinite(m.phase_crossover_rad_s):
+        for ax in (ax1, ax2):
+            ax.axvline(m.phase_crossover_rad_s, color="C3", ls=":", lw=0.8)
+        ax2.annotate(f"$\\omega_{{180}}$ = {m.phase_crossover_rad_s:.3g} rad/s, GM = {m.gain_margin_db:.1f} dB",
+                     (m.phase_crossover_rad_s, -180.0), xytext=(-150, 10), textcoords="offset points", fontsize=7)
+    csv = pd.DataFrame({"omega_rad_s": w, "magnitude_db": mag_db, "phase_deg": phase_deg,
+                        "re": resp.real, "im": resp.imag})
+    paths = save(fig, stem)
+    csv_path = paths[0].with_suffix(".csv")
+    csv.to_csv(csv_path, index=False, float_format="%.9g")
+    return paths + [csv_path]
+
+
+def plot_nyquist(loop: HeadingLoop, m: Margins, stem, omega=None) -> list:
+    """Nyquist diagram of L (positive and mirrored negative frequencies) near -1, with the
+    Ms circle; writes ``stem.pdf/.png`` and ``stem.csv``."""
+    import pandas as pd
+
+    from research.plotting import figure, save
+    w = np.logspace(-2, 2.5, 1500) if omega is None else np.asarray(omega, dtype=float)
+    resp = frequency_response(loop.open_loop, w)
+    fig, ax = figure(1, 1, size=(4.8, 4.4))
+    ax.plot(resp.real, resp.imag, "C0-", label=r"$L(j\omega)$, $\omega > 0$")
+    ax.plot(resp.real, -resp.imag, "C0--", lw=0.8, label=r"$\omega < 0$")
+    ax.plot([-1.0], [0.0], "r+", ms=10, mew=1.5)
+    t = np.linspace(0.0, 2.0 * np.pi, 300)
+    ax.plot(np.cos(t), np.sin(t), color="0.6", lw=0.6, label="unit circle")
+    r_ms = 1.0 / m.sensitivity_peak
+    ax.plot(-1.0 + r_ms * np.cos(t), r_ms * np.sin(t), "C3:", lw=0.9, label=f"1/Ms = {r_ms:.2f}")
+    ax.set_xlim(-3.0, 1.5)
+    ax.set_ylim(-2.5, 2.0)
+    ax.set_aspect("equal")
+    ax.set_xlabel("Re L")
+    ax.set_ylabel("Im L")
+    ax.legend(loc="lower right", fontsize=7)
+    csv = pd.DataFrame({"omega_rad_s": w, "re": resp.real, "im": resp.imag})
+    paths = save(fig, stem)
+    csv_path = paths[0].with_suffix(".csv")
+    csv.to_csv(csv_path, index=False, float_format="%.9g")
+    return paths + [csv_path]

@@ -1,0 +1,39 @@
+"""``shipgnc analyze [--plant NAME] [--controller NAME] [--speed MPS] [--out DIR] [--json]``.
+
+Linear analysis of a controller's heading loop on a plant at straight-ahead motion (see
+:mod:`research.analysis.report`): prints the Markdown report, or with ``--json`` exactly one
+JSON object, and writes Bode and Nyquist diagrams (PDF + PNG + CSV) into ``--out``.
+"""
+from __future__ import annotations
+
+import json
+import math
+
+
+def register(sub) -> None:
+    p = sub.add_parser("analyze", help="linear analysis: poles, margins, Bode/Nyquist, guidance rate")
+    p.add_argument("--plant", default="tanker-model", help="plant name (default tanker-model)")
+    p.add_argument("--controller", default="vf-smc", help="controller name (default vf-smc)")
+    p.add_argument("--speed", type=float, default=0.5, help="operating speed U in m/s (default 0.5)")
+    p.add_argument("--out", default="out", help="folder for the plots (default ./out)")
+    p.add_argument("--json", action="store_true", help="print exactly one JSON object")
+    p.add_argument("--no-simulation", action="store_true",
+                   help="skip the nonlinear guidance-rate check (linear results only)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from research.analysis.report import analyze, to_json, to_markdown, write_plots
+    from research.result import jsonable
+    if not (math.isfinite(args.speed) and 0.0 < args.speed <= 5.0):
+        raise ValueError(f"--speed: expected a speed in (0, 5] m/s, got {args.speed!r}")
+    report = analyze(args.plant, args.controller, args.speed, simulate_guidance=not args.no_simulation)
+    paths = write_plots(report, args.out)
+    if args.json:
+        data = to_json(report)
+        data["plots"] = [str(p) for p in paths]
+        print(json.dumps(jsonable(data), allow_nan=False))
+    else:
+        print(to_markdown(report))
+        print("Plots: " + ", ".join(str(p) for p in paths if p.suffix == ".png"))
+    return 0
