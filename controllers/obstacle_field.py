@@ -15,10 +15,13 @@ takes the arctangent of a vector. We keep the paper's intent (documented in docs
 
   so the correction never turns the course past the repelling direction, vanishes when the ship
   already moves straight away, and is at most psi_r_max.
-* Symmetric case: when the obstacle is dead ahead, n is exactly opposite to chi_v and the side is
-  undetermined; the rule is to pass it on the port side, i.e. to alter course to starboard
-  (s = +1), as COLREG rules 8 and 14 suggest. It is deterministic and self-reinforcing: once the
-  ship moves to starboard, n lies to starboard and the side stays the same.
+* Symmetric case: when the obstacle is dead ahead (centre within 1 cm of the course line), n is
+  opposite to chi_v and
+  the side is undetermined; the rule is to alter course to starboard (s = +1) and pass the
+  obstacle on the port side, as COLREG rules 8 and 14 suggest.
+* The side is latched once an obstacle's correction becomes noticeable (A G > 0.05 rad) and kept
+  while its risk lasts (released when f_i = 0): a ship that passes close to the tie direction
+  must not flip-flop between sides.
 
 Eq. (18) as printed has ``-cos(2 gamma_o)`` in b, which couples x and y even for an unrotated
 obstacle (b = -1/(4 sigma_x^2) at gamma_o = 0); the standard rotated Gaussian has sin(2 gamma_o)
@@ -77,8 +80,9 @@ class AvoidanceSettings:
     _DEG_KEYS = {"amplitude_deg": "amplitude_rad", "max_correction_deg": "max_correction_rad"}
 
     def __post_init__(self) -> None:
-        if self.gate_velocity not in ("desired", "actual"):
-            raise ValueError(f"avoidance.gate_velocity: {self.gate_velocity!r} not allowed; allowed: 'desired', 'actual'")
+        if self.gate_velocity not in ("desired", "actual", "either"):
+            raise ValueError(f"avoidance.gate_velocity: {self.gate_velocity!r} not allowed; "
+                             "allowed: 'desired', 'actual', 'either'")
         for key in ("enabled", "risk_gate"):
             if not isinstance(getattr(self, key), bool):
                 raise ValueError(f"avoidance.{key}: expected true or false")
@@ -123,23 +127,42 @@ def gaussian(abc: tuple[float, float, float], dx: float, dy: float) -> float:
     return math.exp(-(a * dx * dx + 2 * b * dx * dy + c * dy * dy))
 
 
-HEAD_ON_TOLERANCE_RAD = math.radians(2.0)
+#: the obstacle counts as dead ahead when its centre is within this distance (m) of the course line
+HEAD_ON_TOLERANCE_M = 0.01
+#: an obstacle's side is latched once its correction A G exceeds this (rad)
+LATCH_THRESHOLD_RAD = 0.05
+
+
+def repelling_side(chi_v: float, dx: float, dy: float) -> float:
+    """+1 (turn to starboard) or -1 (port): the side of n = (dx, dy) relative to chi_v.
+
+    When the obstacle centre is ahead within ``HEAD_ON_TOLERANCE_M`` of the course line (the
+    symmetric case, where floating-point noise would otherwise decide), or the ship sits on the
+    centre: starboard (COLREG).
+    """
+    c, s = math.cos(chi_v), math.sin(chi_v)
+    lateral = dx * s - dy * c        # > 0: the obstacle lies to starboard of the course line
+    ahead = -(dx * c + dy * s)       # > 0: the obstacle is ahead
+    if abs(lateral) <= HEAD_ON_TOLERANCE_M and ahead >= 0.0:
+        return 1.0
+    return -1.0 if lateral > 0.0 else 1.0
 
 
 def repelling_correction(chi_v: float, dx: float, dy: float, g: float,
-                         amplitude_rad: float, max_correction_rad: float) -> float:
+                         amplitude_rad: float, max_correction_rad: float, side: float | None = None) -> float:
     """psi_r (rad) for one obstacle: turn chi_v toward n = (dx, dy)/|.| by min(A G, max, angle).
 
-    ``dx, dy`` = ship position minus obstacle centre (m). When the obstacle lies within
-    ``HEAD_ON_TOLERANCE_RAD`` (2 deg) of dead ahead, or the ship sits on its centre, the side is
-    starboard (positive), so floating-point noise cannot pick the side.
+    ``dx, dy`` = ship position minus obstacle centre (m); ``side`` = +1 starboard / -1 port
+    (default :func:`repelling_side`). The angle bound is the rotation from chi_v to n on that
+    side, so the correction never turns the course past the repelling direction.
     """
     if g <= 0.0:
         return 0.0
+    if side is None:
+        side = repelling_side(chi_v, dx, dy)
     if dx == 0.0 and dy == 0.0:
-        return min(amplitude_rad * g, max_correction_rad)
+        return side * min(amplitude_rad * g, max_correction_rad)
     diff = math.remainder(math.atan2(dy, dx) - chi_v, 2 * math.pi)  # chi_v -> n, in [-pi, pi]
-    side = 1.0 if (diff >= 0.0 or abs(diff) >= math.pi - HEAD_ON_TOLERANCE_RAD) else -1.0
     angle = abs(diff) if side * diff >= 0.0 else 2 * math.pi - abs(diff)
     return side * min(amplitude_rad * g, max_correction_rad, angle)
 
@@ -154,6 +177,9 @@ class ObstacleField:
         hull_half_diagonal = 0.5 * math.hypot(hull_length_m, hull_beam_m)
         self.domains = [ConflictDomain.around(o, hull_half_diagonal + settings.domain_margin_m)
                         for o in self.obstacles]
+        # the side chosen for each obstacle is kept while its risk lasts (no flip-flopping when
+        # the obstacle is nearly dead ahead); released when f_i returns to 0
+        self.sides: list[float | None] = [None] * len(self.obstacles)
 
     def __call__(self, x: float, y: float, chi_v: float, U: float, chi: float, info: dict) -> tuple[float, bool]:
         """Total correction psi_r (rad) and whether any obstacle is near and ahead.
@@ -165,16 +191,25 @@ class ObstacleField:
         st = self.settings
         total = 0.0
         near = False
-        gate_course = chi_v if st.gate_velocity == "desired" else chi
-        vx, vy = U * math.cos(gate_course), U * math.sin(gate_course)
+        use_desired = st.gate_velocity in ("desired", "either")
+        use_actual = st.gate_velocity in ("actual", "either")
+        dvx, dvy = U * math.cos(chi_v), U * math.sin(chi_v)
+        vx, vy = U * math.cos(chi), U * math.sin(chi)
         for i, (obs, abc, dom) in enumerate(zip(self.obstacles, self.abc, self.domains)):
             dx, dy = x - obs.center_m[0], y - obs.center_m[1]
             g = gaussian(abc, dx, dy)
-            f = 1.0 if (not st.risk_gate or in_velocity_obstacle(dom, x, y, vx, vy)) else 0.0
-            psi_r = repelling_correction(chi_v, dx, dy, g, st.amplitude_rad, st.max_correction_rad)
+            f = 1.0 if (not st.risk_gate
+                        or (use_desired and in_velocity_obstacle(dom, x, y, dvx, dvy))
+                        or (use_actual and in_velocity_obstacle(dom, x, y, vx, vy))) else 0.0
+            if f == 0.0:
+                self.sides[i] = None
+            elif self.sides[i] is None and st.amplitude_rad * g > LATCH_THRESHOLD_RAD:
+                self.sides[i] = repelling_side(chi_v, dx, dy)
+            psi_r = repelling_correction(chi_v, dx, dy, g, st.amplitude_rad, st.max_correction_rad,
+                                         self.sides[i])
             total += f * psi_r
             dist = math.hypot(dx, dy)
-            if dist < dom.semi_major_m + st.awareness_m and (dx * vx + dy * vy) < 0.0:
+            if dist < dom.semi_major_m + st.awareness_m and (dx * dvx + dy * dvy) < 0.0:
                 near = True
             info[f"risk_{i}"] = f
             info[f"G_{i}"] = g

@@ -35,16 +35,18 @@ class HeadingSMC:
     """Heading autopilot of eq. (10). Parameters in SI (rad, s); see the module docstring."""
 
     def __init__(self, model: NomotoParams = PAPER_NOMOTO, lam: float = 0.1, K_d: float = 0.4,
-                 eta: float = 1.0, boundary_layer: float = 0.5, anti_windup: bool = True):
+                 eta: float = 1.0, boundary_layer: float = 0.5, anti_windup: bool = True,
+                 integration_band_rad: float = math.inf):
         for name, v in (("lam", lam), ("K_d", K_d), ("eta", eta), ("boundary_layer", boundary_layer)):
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"HeadingSMC.{name} must be finite and > 0, got {v!r}")
         self.model = model
         self.lam, self.K_d, self.eta, self.phi = lam, K_d, eta, boundary_layer
         self.anti_windup = anti_windup
+        self.band = integration_band_rad
         self.params = {"T_s": model.T_s, "K_per_s": model.K_per_s, "n3_s2_per_rad2": model.n3_s2_per_rad2,
                        "n1": model.n1, "lam": lam, "K_d": K_d, "eta": eta, "boundary_layer": boundary_layer,
-                       "anti_windup": anti_windup}
+                       "anti_windup": anti_windup, "integration_band_rad": integration_band_rad}
 
     def reset(self, dt_s: float, rudder_max_rad: float) -> None:
         self.z = 0.0          # integral of the heading error (rad s)
@@ -60,7 +62,7 @@ class HeadingSMC:
         delta = (m.T_s * sigma_dot + (m.n3_s2_per_rad2 * r * r + m.n1) * sigma
                  - self.K_d * s - self.eta * sat(s / self.phi)) / m.K_per_s
         saturated = abs(delta) >= self.rudder_max
-        if not (self.anti_windup and saturated and (delta > 0) == (err < 0)):
+        if abs(err) < self.band and not (self.anti_windup and saturated and (delta > 0) == (err < 0)):
             self.z += err * self.dt
         return delta, {"psi_err": err, "s": s, "int_psi_err": self.z, "delta_smc": delta}
 
