@@ -11,4 +11,5 @@ also has a module-level docstring naming the paper figure/table it reproduces; `
 (``make figures``) runs them all and writes ``paper_figs/INDEX.md``.
 """
 EXPERIMENTS: tuple[str, ...] = (
+    "experiments.linear_analysis",
 )

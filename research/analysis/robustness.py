@@ -106,7 +106,7 @@ def positive_margins(kt) -> np.ndarray:
 def plot(kt, n3, stem):
     """One figure: phase margin over (K, T) with the nonlinear outcome marked, and n3."""
     from research.plotting import figure, save
-    fig, (ax, ax2) = figure(1, 2, size=(7.4, 3.3), gridspec_kw={"width_ratios": [1.5, 1.0]})
+    fig, (ax, ax2) = figure(1, 2, size=(8.4, 3.4), gridspec_kw={"width_ratios": [1.5, 1.0], "wspace": 0.55})
     ks = np.unique(kt["K_scale"])
     ts = np.unique(kt["T_scale"])
     pm = kt.pivot(index="T_scale", columns="K_scale", values="phase_margin_deg").to_numpy()
@@ -122,13 +122,14 @@ def plot(kt, n3, stem):
     ax.plot([1.0], [1.0], "k*", ms=8, label="design model")
     ax.set_xlabel("plant K / design K")
     ax.set_ylabel("plant T / design T")
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=3, fontsize=6)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=3, fontsize=6, facecolor="0.75")
     t_conv = n3["convergence_time_s"].to_numpy(float)
     ax2.plot(n3["n3_scale"], np.where(np.isfinite(t_conv), t_conv, np.nan), "o-")
     bad = ~n3["converged"].to_numpy(bool)
     if bad.any():
         ax2.plot(n3["n3_scale"][bad], np.zeros(bad.sum()), "rx", label="does not converge")
         ax2.legend()
+    ax2.set_title("n3 at design K, T (linear loop unchanged)", fontsize=8)
     ax2.set_xlabel("plant n3 / design n3")
     ax2.set_ylabel("convergence time to 0.05 m (s)")
     return save(fig, stem)
