@@ -9,6 +9,7 @@
 
 See docs/IDENTIFICATION.md for the formulas, units and measured accuracy.
 """
+from models.identification.abkowitz import AbkowitzFit
 from models.identification.nomoto import NomotoFit
 
-__all__ = ["NomotoFit"]
+__all__ = ["AbkowitzFit", "NomotoFit"]
