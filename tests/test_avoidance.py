@@ -1,0 +1,235 @@
+"""Obstacle avoidance: eqs. (18), (21)-(23) by hand, the symmetric case, the paper's scenarios and
+a property test over random obstacle layouts."""
+import math
+
+import numpy as np
+import pytest
+
+from controllers.obstacle_field import (AvoidanceSettings, ObstacleField, gaussian, gaussian_coefficients,
+                                        repelling_correction, repelling_side)
+from controllers.velocity_obstacle import ConflictDomain, cone, in_velocity_obstacle
+from research.metrics import summarize
+from research.registry import make_controller
+from research.scenario import Obstacle, ScenarioError, load_scenario, parse_scenario
+from research.simulator import simulate
+
+L, B = 2.58, 0.43
+PAPER = ["paper-a", "paper-b", "paper-c", "paper-d", "paper-multi-round", "paper-multi-rect", "pool-test"]
+
+
+# --- eq. (18) -------------------------------------------------------------------------------
+def test_gaussian_coefficients_hand_values():
+    a, b, c = gaussian_coefficients(2.0, 1.0, 0.0)
+    assert (a, b, c) == pytest.approx((1 / 8, 0.0, 1 / 2))
+    a, b, c = gaussian_coefficients(2.0, 1.0, math.pi / 2)
+    assert (a, b, c) == pytest.approx((1 / 2, 0.0, 1 / 8), abs=1e-15)
+    # 45 deg: a = c = (1/8 + 1/2)/2, b = 1/16 - 1/4
+    a, b, c = gaussian_coefficients(2.0, 1.0, math.pi / 4)
+    assert a == pytest.approx(0.3125) and c == pytest.approx(0.3125) and b == pytest.approx(-0.1875)
+
+
+@pytest.mark.parametrize("gamma_deg", [0.0, 30.0, 75.0, 120.0, -40.0])
+def test_gaussian_is_the_rotated_obstacle_frame_form(gamma_deg):
+    """G equals exp(-(along^2/(2 sx^2) + across^2/(2 sy^2))) in the obstacle frame."""
+    g = math.radians(gamma_deg)
+    abc = gaussian_coefficients(3.0, 1.2, g)
+    rng = np.random.default_rng(1)
+    for dx, dy in rng.normal(size=(20, 2)) * 3:
+        along = dx * math.cos(g) + dy * math.sin(g)
+        across = -dx * math.sin(g) + dy * math.cos(g)
+        assert gaussian(abc, dx, dy) == pytest.approx(math.exp(-(along ** 2 / 18.0 + across ** 2 / 2.88)))
+    # long axis really along gamma_o: the field reaches further along it
+    assert gaussian(abc, 2 * math.cos(g), 2 * math.sin(g)) > gaussian(abc, -2 * math.sin(g), 2 * math.cos(g))
+
+
+# --- eqs. (21)-(23) -------------------------------------------------------------------------
+def test_cone_half_angle_and_normals_hand_values():
+    dom = ConflictDomain((10.0, 0.0), 5.0, 5.0, 0.0)      # circle of radius 5 m, ship at origin
+    alpha, pl, pr = cone(dom, 0.0, 0.0)
+    assert alpha == pytest.approx(math.asin(0.5)) == pytest.approx(math.pi / 6)
+    # P_left = R(pi/2 - alpha) P/|P|, P_right = R(alpha - pi/2) P/|P| with P/|P| = (1, 0)
+    assert pl == pytest.approx((math.cos(math.pi / 3), math.sin(math.pi / 3)))
+    assert pr == pytest.approx((math.cos(-math.pi / 3), math.sin(-math.pi / 3)))
+
+
+@pytest.mark.parametrize("angle_deg,inside", [(0.0, True), (29.9, True), (-29.9, True), (30.1, False),
+                                              (-30.1, False), (90.0, False), (180.0, False)])
+def test_cone_membership_at_the_edges(angle_deg, inside):
+    dom = ConflictDomain((10.0, 0.0), 5.0, 5.0, 0.0)
+    a = math.radians(angle_deg)
+    assert in_velocity_obstacle(dom, 0.0, 0.0, math.cos(a), math.sin(a)) is inside
+    assert in_velocity_obstacle(dom, 0.0, 0.0, 0.0, 0.0) is False  # a ship at rest is not at risk
+
+
+def test_rotated_conflict_domain_half_width():
+    # ellipse 4 x 1 m along 90 deg (east): seen from the south (looking north), half-width is 4 m
+    dom = ConflictDomain((10.0, 0.0), 4.0, 1.0, math.pi / 2)
+    alpha, _, _ = cone(dom, 0.0, 0.0)
+    assert alpha == pytest.approx(math.asin(0.4))
+    # seen from the west (looking east along the long axis), half-width is 1 m
+    alpha2, _, _ = cone(dom, 10.0, -10.0)
+    assert alpha2 == pytest.approx(math.asin(0.1))
+    assert in_velocity_obstacle(dom, 0.0, 0.0, 1.0, math.tan(math.radians(20)))
+    assert not in_velocity_obstacle(dom, 10.0, -10.0, 1.0, 1.0)
+
+
+def test_ship_inside_conflict_domain():
+    dom = ConflictDomain((0.0, 0.0), 3.0, 3.0, 0.0)
+    alpha, _, _ = cone(dom, 1.0, 0.5)
+    assert alpha == pytest.approx(math.pi / 2)
+    assert in_velocity_obstacle(dom, 1.0, 0.5, -1.0, 0.0)      # toward the centre: at risk
+    assert not in_velocity_obstacle(dom, 1.0, 0.5, 1.0, 0.2)   # moving out: not
+
+
+def test_conflict_domain_contains_the_obstacle_plus_hull():
+    circ = Obstacle("circle", (0.0, 0.0), radius_m=1.0)
+    dom = ConflictDomain.around(circ, 1.3)
+    assert dom.semi_major_m == dom.semi_minor_m == pytest.approx(2.3)
+    rect = Obstacle("rectangle", (0.0, 0.0), size_m=(4.0, 2.0), orientation_rad=0.3)
+    dom = ConflictDomain.around(rect, 0.0)
+    from research.geometry import rectangle_corners
+    for cx, cy in rectangle_corners(0.0, 0.0, 0.3, 4.0, 2.0):
+        assert dom.contains(cx * 0.999, cy * 0.999)
+
+
+# --- eq. (24) correction -------------------------------------------------------------------
+def test_correction_bounded_and_turns_away():
+    # obstacle to starboard ahead (ship at origin heading north, obstacle at (5, 1))
+    psi_r = repelling_correction(0.0, -5.0, -1.0, 1.0, 4.0, math.pi / 2)
+    assert psi_r == pytest.approx(-math.pi / 2)              # turn to port, bounded by psi_r_max
+    assert repelling_side(0.0, -5.0, 1.0) == 1.0             # obstacle to port: starboard
+    small = repelling_correction(0.0, -5.0, 1.0, 0.01, 4.0, math.pi / 2)
+    assert small == pytest.approx(0.04)                      # A G when small
+    # moving straight away: the correction cannot turn past the repelling direction
+    assert repelling_correction(0.0, 5.0, 0.0, 1.0, 4.0, math.pi / 2) == 0.0
+
+
+def test_symmetric_case_turns_to_starboard_deterministically():
+    assert repelling_side(0.0, -10.0, 0.0) == 1.0
+    assert repelling_side(math.radians(200), -10 * math.cos(math.radians(200)) + 1e-13,
+                          -10 * math.sin(math.radians(200))) == 1.0
+    sc = load_scenario("pool-test")           # obstacle centre exactly on the path
+    res = simulate(sc, make_controller("vf-smc"))
+    assert not res.collided
+    # passes to starboard of the original course: the obstacle ends on the ship's port side
+    chi = math.radians(200.0)
+    k = int(np.argmin(res.clearance_m[:, 0]))
+    lateral = -(res.series("x")[k] - 20.0) * math.sin(chi) + (res.series("y")[k] + 10.0) * math.cos(chi)
+    assert lateral > 0.0
+
+
+def test_outside_every_cone_the_repelling_contribution_is_exactly_zero():
+    res = simulate(load_scenario("paper-c"), make_controller("vf-smc"))
+    risk = res.info["risk_0"][:-1]
+    assert np.any(risk == 0.0) and np.any(risk == 1.0)
+    assert np.all(res.info["psi_r"][:-1][risk == 0.0] == 0.0)
+
+
+# --- scenarios ------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def paper_runs():
+    return {n: simulate(load_scenario(n), make_controller("vf-smc")) for n in PAPER}
+
+
+@pytest.mark.parametrize("name", PAPER)
+def test_paper_scenarios_no_collision(name, paper_runs):
+    res = paper_runs[name]
+    assert res.success and not res.collided, res.message
+    assert summarize(res)["min_clearance_m"] > 0.0
+
+
+@pytest.mark.parametrize("name", PAPER)
+def test_paper_scenarios_collide_without_avoidance(name):
+    sc = load_scenario(name).with_avoidance(enabled=False)
+    assert simulate(sc, make_controller("vf-smc")).collided
+
+
+@pytest.mark.parametrize("name", [n for n in PAPER if n != "pool-test"])
+def test_cross_track_converges_after_the_last_obstacle(name, paper_runs):
+    res = paper_runs[name]
+    assert abs(res.cross_track_m[-1]) < 0.05
+    assert res.arrived
+
+
+def test_rectangle_risk_gate_shortens_path_and_reduces_rudder(paper_runs):
+    from experiments.common import window_path_length
+    on, off = paper_runs["paper-c"], paper_runs["paper-d"]
+    assert window_path_length(on) < window_path_length(off)
+    assert summarize(on)["rudder_total_variation_deg"] < summarize(off)["rudder_total_variation_deg"]
+
+
+def test_no_risk_and_no_avoidance_flags(capsys):
+    from research.cli import main
+    import json
+    assert main(["run", "paper-c", "--json", "--no-risk"]) == 0
+    off = json.loads(capsys.readouterr().out)
+    assert main(["run", "paper-c", "--json", "--no-avoidance"]) == 0
+    none = json.loads(capsys.readouterr().out)
+    assert none["collided"] and not off["collided"]
+
+
+@pytest.mark.parametrize("bad,needle", [
+    ({"radius_m": 0.0}, "radius_m"), ({"radius_m": -2.0}, "radius_m"),
+    ({"sigma_m": [1.0, -1.0]}, "sigma_m"), ({"center_m": [0.5, 0.0]}, "inside"),
+    ({"shape": "rectangle", "size_m": [0.0, 1.0]}, "size_m")])
+def test_bad_obstacle_data_is_refused(bad, needle):
+    obstacle = {"shape": "circle", "center_m": [30.0, 0.0], "radius_m": 1.0}
+    obstacle.update(bad)
+    if obstacle["shape"] == "rectangle":
+        obstacle.pop("radius_m")
+    data = {"name": "bad", "duration_s": 10.0, "ship": {"model": "tanker-model"},
+            "initial": {"position_m": [0, 0], "heading_deg": 0, "speed_mps": 0.5},
+            "path": {"waypoints_m": [[0, 0], [50, 0]], "speed_mps": 0.5}, "obstacles": [obstacle]}
+    with pytest.raises(ScenarioError, match=needle):
+        parse_scenario(data)
+    with pytest.raises(ValueError, match="amplitude_rad"):
+        AvoidanceSettings(amplitude_rad=-1.0)
+
+
+# --- property test --------------------------------------------------------------------------
+TURN_RADIUS_M = 4.44        # steady 35 deg turning radius of tanker-model at 0.5 m/s (1.7 L)
+GAP_M = 4 * TURN_RADIUS_M + 4.0
+
+
+def random_layout(rng):
+    """1-3 circles / rotated rectangles on or near the path, up to 2 L long.
+
+    Placement rule (from the turning circle): the first obstacle's boundary is at least one
+    tactical diameter (2 R = 8.9 m) plus 4 m ahead of the start, and consecutive obstacles are
+    separated by two tactical diameters (4 R) plus 4 m of free water, so the ship can turn away
+    from each and come back to the path in between.
+    """
+    obs, s = [], 2 * TURN_RADIUS_M + 4.0
+    for _ in range(rng.integers(1, 4)):
+        if rng.random() < 0.5:
+            r = rng.uniform(0.3, 1.5 * L) / 2 + 0.2
+            ext, o = r, {"shape": "circle", "radius_m": r, "sigma_m": [r + L, r + L]}
+        else:
+            lo, wi, ang = rng.uniform(0.5, 2 * L), rng.uniform(0.3, L), rng.uniform(-90, 90)
+            ext = 0.5 * math.hypot(lo, wi)
+            o = {"shape": "rectangle", "size_m": [lo, wi], "orientation_deg": ang, "sigma_m": [lo / 2 + L, wi / 2 + L]}
+        s += ext + 2.0
+        o["center_m"] = [s, rng.uniform(-1.0, 1.0) * min(ext, 1.0)]
+        obs.append(o)
+        s += ext + GAP_M
+    return obs, s + 60.0
+
+
+def test_property_random_obstacles_no_collision():
+    rng = np.random.default_rng(20261213)
+    clearances = []
+    for trial in range(30):
+        obstacles, length = random_layout(rng)
+        sc = parse_scenario({"name": f"random-{trial}", "duration_s": length / 0.5 * 1.6,
+                             "ship": {"model": "tanker-model"},
+                             "initial": {"position_m": [0, 0], "heading_deg": 0, "speed_mps": 0.5},
+                             "path": {"waypoints_m": [[0, 0], [length, 0]], "speed_mps": 0.5},
+                             "obstacles": obstacles})
+        res = simulate(sc, make_controller("vf-smc"))
+        assert res.success and not res.collided, f"trial {trial}: {res.message} {obstacles}"
+        clearances.append(float(np.min(res.clearance_m)))
+        # the layout really is in the way: without avoidance the ship hits something
+        blind = simulate(sc.with_avoidance(enabled=False), make_controller("vf-smc"))
+        assert blind.collided, f"trial {trial}: obstacles not in the way"
+    print(f"minimum clearance over the property test: {min(clearances):.3f} m")
+    assert min(clearances) > 0.0
