@@ -2,4 +2,5 @@
 returning a Markdown table (with ratios measured in the same run); the runner prints them all."""
 BENCHMARKS: tuple[str, ...] = (
     "benchmarks.bench_simulation",
+    "benchmarks.bench_campaign",
 )
