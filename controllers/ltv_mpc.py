@@ -20,9 +20,10 @@ every entry is O(1) and OSQP (adaptive rho) converges in tens of iterations.
 
 Cost::
 
-    sum_k q_y y_e^2 + q_psi psi~^2 + q_r r^2 + r_d delta^2 + r_dd (delta_k - delta_{k-1})^2
+    sum_k q_y y_e^2 + q_chi (y_e_dot / U)^2 + q_r r^2 + r_d delta^2 + r_dd (delta_k - delta_{k-1})^2
 
-(scaled units) with hard |delta| <= delta_max and |delta_k - delta_{k-1}| <= rate_max dt
+(scaled units; y_e_dot / U = sin of the course error, linearised like the dynamics, so that a
+steady crab angle against a current costs nothing) with hard |delta| <= delta_max and |delta_k - delta_{k-1}| <= rate_max dt
 (rate_max h for the first move). Path following only: this baseline has no obstacle terms
 (documented in docs/BASELINES.md); it tracks the segment the :class:`PathTracker` is on.
 
@@ -118,7 +119,7 @@ class LTVMPC:
 
     name = "ltv-mpc"
 
-    def __init__(self, horizon: int = 40, dt_s: float = 0.5, q_cross: float = 1.0, q_course: float = 2.0,
+    def __init__(self, horizon: int = 40, dt_s: float = 0.5, q_cross: float = 1.0, q_course: float = 16.0,
                  q_rate: float = 0.2, r_rudder: float = 0.05, r_rudder_rate: float = 0.5,
                  terminal_factor: float = 5.0, model: NomotoParams | dict = PAPER_NOMOTO,
                  bias_gain: float = 0.3, sway_filter_s: float = 0.0, solver: str = "OSQP",
@@ -158,7 +159,8 @@ class LTVMPC:
         qy, qp, qr, rd, rdd, tf = self.weights
         y, p, r = cp.Variable(N + 1), cp.Variable(N + 1), cp.Variable(N + 1)
         d = cp.Variable(N)
-        par = {k: cp.Parameter(N) for k in ("a_yp", "a_yr", "a_pr", "a_rr", "b_p", "b_r", "c_y", "c_p", "c_r")}
+        par = {k: cp.Parameter(N) for k in ("a_yp", "a_yr", "a_pr", "a_rr", "b_p", "b_r", "c_y", "c_p", "c_r",
+                                              "v_p", "v_c")}
         z0 = cp.Parameter(3)
         d_prev = cp.Parameter()
         step0 = cp.Parameter(nonneg=True)  # first rudder move bound (scaled)
@@ -168,8 +170,9 @@ class LTVMPC:
                 p[1:] == p[:-1] + cp.multiply(par["a_pr"], r[:-1]) + cp.multiply(par["b_p"], d) + par["c_p"],
                 r[1:] == cp.multiply(par["a_rr"], r[:-1]) + cp.multiply(par["b_r"], d) + par["c_r"],
                 cp.abs(d) <= 1.0, cp.abs(d[0] - d_prev) <= step0, cp.abs(cp.diff(d)) <= step]
-        cost = (qy * cp.sum_squares(y[1:N]) + qp * cp.sum_squares(p[1:N]) + qr * cp.sum_squares(r[1:])
-                + tf * (qy * cp.square(y[N]) + qp * cp.square(p[N]))
+        course = cp.multiply(par["v_p"], p[1:]) + par["v_c"]  # y_e_dot / U ~ sin(course error)
+        cost = (qy * cp.sum_squares(y[1:N]) + qp * cp.sum_squares(course[:-1]) + qr * cp.sum_squares(r[1:])
+                + tf * (qy * cp.square(y[N]) + qp * cp.square(course[-1]))
                 + rd * cp.sum_squares(d) + rdd * (cp.square(d[0] - d_prev) + cp.sum_squares(cp.diff(d))))
         self.problem_ = cp.Problem(cp.Minimize(cost), cons)
         if not self.problem_.is_dpp():
@@ -201,13 +204,16 @@ class LTVMPC:
     def _set_parameters(self, U: float, V: float, c_perp: float, b: float, psi_e: float, r0: float) -> None:
         N, dt, m = self.horizon, self.dt_s, self.model
         if self.plan_p is None:
-            pb, rb = np.full(N, psi_e), np.full(N, r0)
+            pb, rb = np.full(N + 1, psi_e), np.full(N + 1, r0)
         else:  # previous prediction, shifted by one control period
-            tt = np.arange(N) * dt + self.h
+            tt = np.arange(N + 1) * dt + self.h
             grid = np.arange(N + 1) * dt
             pb, rb = np.interp(tt, grid, self.plan_p), np.interp(tt, grid, self.plan_r)
-        a = U * np.cos(pb) - V * np.sin(pb)                  # d y_dot / d psi~
-        fy = U * np.sin(pb) + V * np.cos(pb) - a * pb + c_perp  # affine part of y_dot
+        a_all = U * np.cos(pb) - V * np.sin(pb)                     # d y_dot / d psi~
+        fy_all = U * np.sin(pb) + V * np.cos(pb) - a_all * pb + c_perp  # affine part of y_dot
+        self.par_["v_p"].value = a_all[1:] * SCALE_PSI_RAD / U
+        self.par_["v_c"].value = fy_all[1:] / U
+        a, fy, pb, rb = a_all[:-1], fy_all[:-1], pb[:-1], rb[:-1]
         damp = (3.0 * m.n3_s2_per_rad2 * rb ** 2 + m.n1) / m.T_s
         fr = (2.0 * m.n3_s2_per_rad2 * rb ** 3 + b) / m.T_s  # affine part of r_dot
         kb = m.K_per_s / m.T_s * self.rudder_max             # r_dot per scaled rudder

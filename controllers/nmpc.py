@@ -174,8 +174,8 @@ class NMPC:
 
     name = "nmpc"
 
-    def __init__(self, horizon: int = 40, dt_s: float = 0.5, solver: str = "ipopt", q_cross: float = 1.0,
-                 q_course: float = 4.0, r_rudder: float = 0.1, r_rudder_rate: float = 0.5,
+    def __init__(self, horizon: int = 40, dt_s: float = 0.5, solver: str = "fatrop", q_cross: float = 1.0,
+                 q_course: float = 16.0, r_rudder: float = 0.1, r_rudder_rate: float = 0.5,
                  terminal_factor: float = 5.0, margin_m: float = 0.5, slack_penalty: float = 1000.0,
                  max_iter: int = 100, warm_start: bool = True, model: NomotoParams | dict = PAPER_NOMOTO,
                  bias_gain: float = 0.3, sway_filter_s: float = 0.0, switch_radius_m: float = 0.0):

@@ -18,10 +18,20 @@ PLANTS: dict[str, Callable[..., Any]] = {
 
 CONTROLLERS: dict[str, str] = {
     "vf-smc": "controllers.vf_smc:make_vf_smc",
+    "los-smc": "controllers.los:make_los_smc",
+    "ilos-smc": "controllers.los:make_ilos_smc",
+    "los-smc-vo": "controllers.los:make_los_smc_vo",
+    "nmpc": "controllers.nmpc:make_nmpc",
+    "ltv-mpc": "controllers.ltv_mpc:make_ltv_mpc",
 }
 
 CONTROLLER_DOCS: dict[str, str] = {
     "vf-smc": "paper: vector-field guidance (eq. 11) + repelling field/VO (eq. 24) + integral SMC (eq. 10)",
+    "los-smc": "baseline: LOS guidance psi_d = gamma_p - atan(y_e/Delta) + the same SMC autopilot",
+    "ilos-smc": "baseline: integral LOS (Borhaug, Pavlov, Pettersen 2008) + the same SMC autopilot",
+    "los-smc-vo": "baseline: LOS + the paper's repelling field/VO gate (eq. 24) + the same SMC autopilot",
+    "nmpc": "baseline: CasADi NMPC, Nomoto+kinematics, multiple shooting, soft keep-out ellipses (fatrop/ipopt)",
+    "ltv-mpc": "baseline: LTV-MPC on the linearised heading/cross-track model, cvxpy DPP QP + OSQP",
 }
 
 
