@@ -143,6 +143,25 @@ def _one_step(theta, h, delta, psi, r, substeps: int = 2) -> np.ndarray:
     return psi
 
 
+def estimate_initial_state(theta, t, delta, psi, r0_guess: float, window_s: float = 10.0):
+    """(psi0, r0) fitted to the first ``window_s`` seconds of heading (two Gauss-Newton steps).
+
+    A free-run validation starts from the record's initial state; taking the first noisy
+    sample and a differentiated rate instead adds an avoidable offset and drift.
+    """
+    k = max(int(np.searchsorted(t, t[0] + window_s)), 5)
+    k = min(k, t.size)
+    tt, dd, yy = t[:k], delta[:k], psi[:k]
+    x = np.array([psi[0], r0_guess], dtype=float)
+    scale = np.array([1e-3, 1e-4])
+    for _ in range(2):
+        base = simulate_rate_model(theta, tt, dd, *x)[:, 0]
+        J = np.column_stack([(simulate_rate_model(theta, tt, dd, *(x + scale * e))[:, 0] - base) / s
+                             for e, s in ((np.array([1.0, 0.0]), scale[0]), (np.array([0.0, 1.0]), scale[1]))])
+        x = x + np.linalg.lstsq(J, yy - base, rcond=None)[0]
+    return float(x[0]), float(x[1])
+
+
 class NomotoFit:
     """Estimator of eq. (7) in the scikit-learn style (hyper-parameters only in ``__init__``).
 
@@ -383,8 +402,8 @@ class NomotoFit:
                 one_step: bool = False, x0=None) -> np.ndarray:
         """Predicted heading (rad) on a record.
 
-        Free run (default) from ``x0 = (psi0, r0)``, by default the first measured heading and
-        the logged (or spline-estimated) yaw rate; ``one_step=True``: one-step-ahead from the
+        Free run (default) from ``x0 = (psi0, r0)``, by default fitted to the first 10 s of
+        the measured heading (:func:`estimate_initial_state`); ``one_step=True``: one-step-ahead from the
         measured heading and rate at every sample, as in the paper's Fig. 5.
         """
         self._fitted()
@@ -398,7 +417,7 @@ class NomotoFit:
             out[1:] = _one_step(self.theta_, np.diff(t), delta[:-1], psi[:-1], r_est[:-1])
             return out
         if x0 is None:
-            x0 = (psi[0], r_est[0])
+            x0 = estimate_initial_state(self.theta_, t, delta, psi, r_est[0])
         return simulate_rate_model(self.theta_, t, delta, x0[0], x0[1])[:, 0]
 
     def heading_rms(self, X, rudder_rad=None, heading_rad=None, yaw_rate_rad_s=None, *,
