@@ -13,6 +13,7 @@ import sys
 COMMAND_MODULES = (
     "research.commands.catalog",
     "research.commands.run",
+    "research.commands.compare",
     "research.commands.paper",
     "research.commands.manoeuvre",
     "research.commands.identify",
