@@ -11,5 +11,10 @@ also has a module-level docstring naming the paper figure/table it reproduces; `
 (``make figures``) runs them all and writes ``paper_figs/INDEX.md``.
 """
 EXPERIMENTS: tuple[str, ...] = (
+    "experiments.fig06_vector_field",
+    "experiments.fig07_09_repelling_vo",
+    "experiments.fig10_15_paper_runs",
+    "experiments.fig17_18_pool",
+    "experiments.tables_paper",
     "experiments.linear_analysis",
 )

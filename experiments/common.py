@@ -58,6 +58,12 @@ def draw_trajectory(ax, sc, res, arrows: int = 25, window=None) -> None:
     ax.set_xlabel("East y (m)")
     ax.set_ylabel("North x (m)")
     ax.set_aspect("equal", adjustable="datalim")
+    # frame the ship's track and the obstacles, not the whole (long) path
+    xs = np.concatenate([x, [o.center_m[0] for o in sc.obstacles]])
+    ys = np.concatenate([y, [o.center_m[1] for o in sc.obstacles]])
+    pad = 3.0
+    ax.set_xlim(ys.min() - pad, ys.max() + pad)
+    ax.set_ylim(xs.min() - pad, xs.max() + pad)
 
 
 def save_series(path: Path, res, keys=("x", "y", "psi", "u", "U", "delta", "y_e", "psi_d", "U_d", "psi_r")) -> Path:
@@ -72,6 +78,13 @@ def save_series(path: Path, res, keys=("x", "y", "psi", "u", "U", "delta", "y_e"
             data[k] = res.series(k)
     atomic_write_text(path, pd.DataFrame(data).to_csv(index=False, float_format="%.6g"))
     return path
+
+
+def heading_pair_deg(res):
+    """(psi, psi_d) in degrees, unwrapped together so that they are drawn on the same branch."""
+    psi = np.unwrap(res.series("psi"))
+    psi_d = psi + np.angle(np.exp(1j * (res.info["psi_d"] - psi)))
+    return np.degrees(psi), np.degrees(psi_d)
 
 
 __all__ = ["figure", "save", "run_builtin", "window_path_length", "draw_trajectory", "save_series",
