@@ -1,0 +1,155 @@
+"""Campaigns: deterministic seeds and draws, identical frames on every backend, specs, CLI."""
+import json
+import pickle
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from research.campaigns import (Case, build_plant, distribution, load_spec, make_case, monte_carlo_cases,
+                                run_campaign, scenario_mapping, spawn_seeds, summarize_campaign, sweep_cases)
+from research.cli import main
+
+
+def short_scenario(duration_s=25.0):
+    data = scenario_mapping("offset-start")
+    data["ship"]["model"] = "nomoto"
+    data["duration_s"] = duration_s
+    return data
+
+
+@pytest.fixture(scope="module")
+def cases():
+    grid = {"plant.params.K_per_s": [0.08, 0.1129], "controller.delta_m": [5.0, 8.0]}
+    return sweep_cases(short_scenario(), "vf-smc", grid, root_seed=3)
+
+
+@pytest.fixture(scope="module")
+def sequential(cases):
+    return run_campaign(cases, "sequential", progress=False)
+
+
+def test_seeds_are_deterministic_and_distinct():
+    a, b = spawn_seeds(5, 11), spawn_seeds(5, 11)
+    assert a == b and len(set(a)) == 5
+    assert spawn_seeds(5, 12) != a
+    # a prefix does not depend on how many are spawned
+    assert spawn_seeds(3, 11) == a[:3]
+
+
+def test_cases_pickle_and_carry_labels(cases):
+    assert len(cases) == 4
+    assert pickle.loads(pickle.dumps(cases)) == cases
+    assert cases[1].labels == {"plant.params.K_per_s": 0.08, "controller.delta_m": 8.0}
+    assert cases[1].plant_params == {"params": {"K_per_s": 0.08}} and cases[1].params == {"delta_m": 8.0}
+
+
+def test_frame_rows_follow_the_cases(cases, sequential):
+    assert list(sequential.index) == [0, 1, 2, 3]
+    assert list(sequential["seed"]) == [c.seed for c in cases]
+    assert "wall_time_s" not in sequential.columns
+    # the swept plant gain changes the run: the frame is not four copies of one result
+    assert sequential["rms_cross_track_m"].nunique() == 4
+    assert sequential["plant"].eq("nomoto").all() and sequential["success"].all()
+
+
+def test_process_pool_gives_the_identical_frame(cases, sequential):
+    pooled = run_campaign(cases, "processes", workers=2, progress=False)
+    pd.testing.assert_frame_equal(sequential, pooled)
+
+
+def test_dask_local_cluster_gives_the_identical_frame(cases, sequential):
+    pytest.importorskip("distributed")
+    frame = run_campaign(cases, "dask", workers=2, dask_processes=False, progress=False)
+    pd.testing.assert_frame_equal(sequential, frame)
+
+
+def test_monte_carlo_draws_are_reproducible():
+    draws = {"scenario.initial.heading_deg": distribution({"uniform": [-10.0, 10.0]}),
+             "scenario.initial.position_m.1": distribution({"normal": [-5.0, 0.5]})}
+    a = monte_carlo_cases("offset-start", "vf-smc", 6, draws, root_seed=5)
+    b = monte_carlo_cases("offset-start", "vf-smc", 6, draws, root_seed=5)
+    c = monte_carlo_cases("offset-start", "vf-smc", 6, draws, root_seed=6)
+    assert a == b and a != c
+    headings = [k.scenario["initial"]["heading_deg"] for k in a]
+    assert all(-10 <= h <= 10 for h in headings) and len(set(headings)) == 6
+    assert [k.scenario["initial"]["position_m"][1] for k in a] == [k.labels["scenario.initial.position_m.1"] for k in a]
+
+
+def test_build_plant_nested_parameters_and_errors():
+    plant = build_plant("nomoto", {"params": {"K_per_s": 0.05, "T_s": 4.0}})
+    assert plant.params.K_per_s == 0.05 and plant.params.T_s == 4.0
+    assert plant.params.n3_s2_per_rad2 > 0  # other fields keep their defaults
+    with pytest.raises(ValueError, match="plant_params.wings"):
+        build_plant("nomoto", {"wings": 2})
+    with pytest.raises(ValueError, match="plant_params.params"):
+        build_plant("nomoto", {"params": {"nope": 1.0}})
+    with pytest.raises(ValueError, match="parameter path"):
+        make_case("offset-start", "vf-smc", {"ship.model": "nomoto"}, 0)
+    with pytest.raises(ValueError, match="backend"):
+        run_campaign([], "mpi")
+
+
+def test_summarize_groups_by_label(sequential):
+    table = summarize_campaign(sequential, ["controller.delta_m"])
+    assert list(table["controller.delta_m"]) == [5.0, 8.0] and list(table["runs"]) == [2, 2]
+    overall = summarize_campaign(sequential)
+    assert overall["runs"].iloc[0] == 4 and 0.0 <= overall["success_rate"].iloc[0] <= 1.0
+
+
+SPEC = """
+name = "demo"
+scenario = "offset-start"
+controller = "vf-smc"
+seed = 4
+[params]
+theta_gain_per_m = 0.4
+[plant_params]
+[sweep]
+"controller.delta_m" = [5.0, 8.0]
+[monte_carlo]
+runs = 2
+"scenario.initial.heading_deg" = {uniform = [-5.0, 5.0]}
+"""
+
+
+def test_load_spec_product_of_sweep_and_runs():
+    cases = load_spec(SPEC)
+    assert len(cases) == 4
+    assert [c.params["delta_m"] for c in cases] == [5.0, 5.0, 8.0, 8.0]
+    assert all(c.params["theta_gain_per_m"] == 0.4 for c in cases)
+    assert load_spec(SPEC) == cases
+    with pytest.raises(ValueError, match="unknown key"):
+        load_spec("bogus = 1\n" + SPEC)
+    with pytest.raises(ValueError, match="monte_carlo.runs"):
+        load_spec(SPEC.replace("runs = 2", "runs = -1"))
+    with pytest.raises(ValueError, match="controller"):
+        load_spec(SPEC.replace('controller = "vf-smc"', 'controller = "nope"'))
+
+
+def test_campaign_cli_json_and_csv(tmp_path, capsys):
+    spec = tmp_path / "spec.toml"
+    spec.write_text(SPEC.replace('scenario = "offset-start"', "") .replace(
+        "[params]", '[scenario]\nname = "s"\nduration_s = 20.0\n[scenario.ship]\nmodel = "nomoto"\n'
+        '[scenario.initial]\nposition_m = [0.0, -2.0]\nheading_deg = 0.0\nspeed_mps = 0.5\n'
+        '[scenario.path]\nwaypoints_m = [[0.0, 0.0], [80.0, 0.0]]\nspeed_mps = 0.5\n[params]'))
+    csv = tmp_path / "runs.csv"
+    assert main(["campaign", str(spec), "--json", "--out", str(csv)]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["runs"] == 4 and data["backend"] == "sequential"
+    assert [row["controller.delta_m"] for row in data["summary"]] == [5.0, 8.0]
+    frame = pd.read_csv(csv)
+    assert len(frame) == 4 and np.all(np.abs(frame["scenario.initial.heading_deg"]) <= 5.0)
+
+
+def test_campaign_cli_bad_spec_exits_2(tmp_path, capsys):
+    spec = tmp_path / "bad.toml"
+    spec.write_text('scenario = "offset-start"\n[sweep]\n"wing.span" = [1, 2]\n')
+    assert main(["campaign", str(spec)]) == 2
+    assert "wing.span" in capsys.readouterr().err
+    assert main(["campaign", str(tmp_path / "missing.toml")]) == 2
+
+
+def test_case_is_plain_data():
+    case = Case(short_scenario(), "vf-smc")
+    assert case.params == {} and case.seed == 0
