@@ -68,7 +68,10 @@ def analyze(plant_name: str = "tanker-model", controller_name: str = "vf-smc", s
     df = (rate_limit_describing_function(act.rudder_max_rad, m.crossover_rad_s, act.rudder_time_constant_s,
                                          act.rudder_rate_max_rad_s)
           if math.isfinite(m.crossover_rad_s) else (math.nan, math.nan))
-    delta_m = getattr(getattr(controller, "guidance", None), "delta_m", None)
+    guidance = getattr(controller, "guidance", None)
+    delta_m = getattr(guidance, "delta_m", None)
+    if delta_m is None and hasattr(guidance, "lookahead_at"):
+        delta_m = float(guidance.lookahead_at(0.0))  # LOS: the look-ahead at y_e = 0
     report = AnalysisReport(plant_name, controller_name, lin, loop, m, closed_loop_poles(loop.open_loop),
                             act.rudder_rate_max_rad_s, act.rudder_max_rad, act.rudder_time_constant_s, onset, df,
                             delta_m)
