@@ -1,0 +1,151 @@
+"""NMPC: path convergence, no collision, hard rudder limits, counted failures, NLP built once."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from controllers.nmpc import NMPC, ellipse_matrix
+from controllers.velocity_obstacle import ConflictDomain
+from research.metrics import summarize
+from research.registry import make_controller, make_plant
+from research.scenario import builtin_scenarios, load_scenario, parse_scenario
+from research.simulator import simulate
+
+FAST = {"horizon": 20, "dt_s": 1.0}  # the same 20 s preview as the default 40 x 0.5 s, cheaper
+
+
+def scenario(duration=60.0, start=(0.0, -3.0), obstacles=(), plant="tanker-model", current=(0.0, 0.0)):
+    return parse_scenario({
+        "name": "nmpc-test", "duration_s": duration,
+        "ship": {"model": plant, "current_ned_mps": list(current)},
+        "initial": {"position_m": list(start), "heading_deg": 0.0, "speed_mps": 0.5},
+        "path": {"waypoints_m": [[0.0, 0.0], [200.0, 0.0]], "speed_mps": 0.5},
+        "obstacles": list(obstacles)})
+
+
+def check_limits(result, plant):
+    act = plant.actuators
+    assert np.max(np.abs(result.series("delta"))) <= act.rudder_max_rad + 1e-9
+    assert np.max(np.abs(result.series("delta_c"))) <= act.rudder_max_rad + 1e-9
+    # commanded rudder moves at most rate_max per control period (hard constraint of the NLP)
+    dc = np.diff(result.series("delta_c")[:-1])
+    assert np.max(np.abs(dc)) <= act.rudder_rate_max_rad_s * result.metadata["control_period_s"] + 1e-9
+    flags = result.info["solve_failed"][:-1]
+    assert set(np.unique(flags)) <= {0.0, 1.0}
+    assert np.all(np.isfinite(result.info["solve_time_s"][:-1]))
+
+
+def distinct_builtin_scenarios():
+    """Built-in scenarios, dropping those that differ only in the VO risk gate (unused by NMPC)."""
+    seen, out = set(), []
+    for name in builtin_scenarios():
+        sc = load_scenario(name)
+        key = (sc.path, sc.obstacles, sc.initial_position_m, sc.initial_heading_rad, sc.current_ned_mps)
+        if key not in seen:
+            seen.add(key)
+            out.append(name)
+    return out
+
+
+@pytest.mark.parametrize("name", distinct_builtin_scenarios())
+def test_converges_without_collision_on_builtin_scenarios(name):
+    sc = load_scenario(name)
+    plant = make_plant(sc.plant)
+    result = simulate(sc, NMPC(**FAST), duration_s=min(sc.duration_s, 100.0))
+    m = summarize(result)
+    assert result.success and not result.collided
+    if sc.obstacles:
+        assert m["min_clearance_m"] > 0.0
+    assert m["final_abs_cross_track_m"] < 0.3
+    assert m["solve_failures"] == int(np.sum(result.info["solve_failed"][:-1]))
+    check_limits(result, plant)
+
+
+def test_offset_start_converges_and_every_solve_is_accounted_for():
+    sc = scenario(80.0)
+    result = simulate(sc, make_controller("nmpc", sc, **FAST))
+    ye = result.cross_track_m
+    assert abs(ye[0]) == pytest.approx(3.0)
+    assert np.max(np.abs(ye[result.time >= 60.0])) < 0.1
+    assert summarize(result)["solve_failures"] == 0
+    check_limits(result, make_plant("tanker-model"))
+
+
+def test_obstacle_on_the_path_is_passed_with_clearance():
+    obstacle = {"shape": "circle", "center_m": [25.0, 0.0], "radius_m": 1.0}
+    sc = scenario(90.0, start=(0.0, 0.0), obstacles=[obstacle])
+    result = simulate(sc, NMPC(**FAST))
+    assert not result.collided
+    assert float(np.min(result.clearance_m)) > 0.2
+    # it went round and came back
+    assert np.max(np.abs(result.cross_track_m)) > 1.0
+    assert abs(result.cross_track_m[-1]) < 0.5
+
+
+def test_failed_solves_are_counted_and_the_fallback_keeps_sailing():
+    sc = scenario(20.0)
+    result = simulate(sc, NMPC(max_iter=1, **FAST))  # one iteration cannot converge
+    m = summarize(result)
+    assert result.success
+    assert m["solve_failures"] > 0
+    assert m["solve_failures"] == int(np.sum(result.info["solve_failed"][:-1]))
+    check_limits(result, make_plant("tanker-model"))
+
+
+def test_nlp_is_built_once_and_reused_across_steps_and_resets():
+    sc = scenario(5.0)
+    plant = make_plant(sc.plant)
+    ctrl = NMPC(**FAST)
+    ctrl.reset(sc, plant)
+    solver = ctrl.solver_
+    obs = plant.observe(plant.initial_state(0.0, -3.0, 0.0, 0.5))
+    ctrl(0.0, obs)
+    ctrl(0.1, obs)
+    assert ctrl.solver_ is solver
+    ctrl.reset(sc, plant)
+    assert ctrl.solver_ is solver
+    assert len(ctrl._cache) == 1
+
+
+@pytest.mark.parametrize("solver", ["ipopt", "fatrop"])
+def test_solvers_agree_on_the_first_move(solver):
+    sc = scenario(5.0)
+    plant = make_plant(sc.plant)
+    obs = plant.observe(plant.initial_state(0.0, -3.0, 0.0, 0.5))
+    ref = NMPC(solver="ipopt", **FAST)
+    ref.reset(sc, plant)
+    ctrl = NMPC(solver=solver, **FAST)
+    ctrl.reset(sc, plant)
+    (d_ref, _), _ = ref(0.0, obs)
+    (d, _), info = ctrl(0.0, obs)
+    assert info["solve_failed"] == 0.0
+    assert d > 0.0  # port of the path: turn to starboard
+    assert d == pytest.approx(d_ref, abs=1e-4)
+
+
+def test_ellipse_matrix_puts_the_confp_boundary_at_one():
+    dom = ConflictDomain((0.0, 0.0), 3.0, 1.0, math.radians(30.0))
+    m11, m12, m22 = ellipse_matrix(dom)
+    for t in np.linspace(0, 2 * math.pi, 7):
+        a, b = 3.0 * math.cos(t), 1.0 * math.sin(t)  # obstacle frame
+        c, s = math.cos(dom.orientation_rad), math.sin(dom.orientation_rad)
+        dx, dy = c * a - s * b, s * a + c * b
+        assert m11 * dx * dx + 2 * m12 * dx * dy + m22 * dy * dy == pytest.approx(1.0)
+
+
+def test_bad_parameters_raise_value_error():
+    with pytest.raises(ValueError, match="solver"):
+        NMPC(solver="snopt")
+    with pytest.raises(ValueError, match="horizon"):
+        NMPC(horizon=1)
+    with pytest.raises(ValueError, match="dt_s"):
+        NMPC(dt_s=-1.0)
+
+
+def test_deterministic():
+    sc = scenario(10.0)
+    a = simulate(sc, NMPC(**FAST))
+    b = simulate(sc, NMPC(**FAST))
+    assert np.array_equal(a.states, b.states)
