@@ -17,4 +17,6 @@ EXPERIMENTS: tuple[str, ...] = (
     "experiments.fig17_18_pool",
     "experiments.tables_paper",
     "experiments.linear_analysis",
+    "experiments.fig5_nomoto_identification",
+    "experiments.closing_the_loop",
 )

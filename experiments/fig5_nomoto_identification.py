@@ -6,8 +6,9 @@ heading logged at 10 Hz with 0.03 deg white noise; trained on a starboard-first 
 validated on a port-first 20/20 (a different test of the same kind; the plant's propeller
 bias makes the two differ) and on a 10/10. Both methods of
 :class:`models.identification.nomoto.NomotoFit`; the validation heading RMS is reported both for
-a free-run simulation from the first 10 s (the honest number) and for the paper's one-step-ahead
-prediction (which is near the measurement noise for any sensible model). A round trip on the
+a free-run simulation from the first 10 s (the honest number), 10 s ahead from every measured
+state, and for the paper's one-step-ahead prediction (near the measurement noise for any
+sensible model at 10 Hz, so it says little about the model). A round trip on the
 nomoto plant with the paper's parameters is included as a check of the estimator itself.
 """
 from __future__ import annotations
@@ -49,6 +50,7 @@ def fit_rows(plant_name, logs, configs):
         for name, log in logs[1:]:
             key = name.split(" ")[0] + "_" + name.split(" ")[1]
             row[f"val_{key}_rms_deg"] = math.degrees(fit.heading_rms(log))
+            row[f"val_{key}_10s_ahead_rms_deg"] = math.degrees(fit.heading_rms(log, horizon_s=10.0))
             row[f"val_{key}_one_step_rms_deg"] = math.degrees(fit.heading_rms(log, one_step=True))
         rows.append(row)
     return rows, fits
@@ -79,10 +81,12 @@ def run(out_dir: Path, quick: bool = False) -> list[Path]:
     fit = fits[("shooting", False)]
     fig, axes = figure(1, 3, size=(9.6, 3.0), sharey=False)
     csv_rows = []
-    for ax, (name, log) in zip(axes, logs):
-        free = fit.predict(log)
+    for j, (ax, (name, log)) in enumerate(zip(axes, logs)):
+        train = j == 0  # the training record starts from the fitted initial state
+        free = fit.predict(log, x0=fit.x0_ if train else None)
         one = fit.predict(log, one_step=True)
-        ls = fits[("ls", True)].predict(log)
+        ls_fit = fits[("ls", True)]
+        ls = ls_fit.predict(log, x0=ls_fit.x0_ if train else None)
         ax.plot(log.time_s, np.degrees(log.heading_rad), "k-", lw=0.8, label="measured")
         ax.plot(log.time_s, np.degrees(free), "b--", label="shooting, simulated")
         ax.plot(log.time_s, np.degrees(ls), "g-.", lw=0.9, label="LS, simulated")
@@ -108,7 +112,8 @@ def run(out_dir: Path, quick: bool = False) -> list[Path]:
     atomic_write_text(table.with_suffix(".csv"), pd.DataFrame(rows).to_csv(index=False, float_format="%.6g"))
     note = (f"Trained on the 20/20 starboard-first zigzag, heading noise {NOISE_DEG} deg, 10 Hz. "
             "val_*_rms_deg: free-run simulation of the validation test (initial state fitted to its "
-            "first 10 s); *_one_step_*: the paper's one-step-ahead prediction. n3 in s^2/rad^2 "
+            "first 10 s); *_10s_ahead_*: 10 s ahead from every measured state; *_one_step_*: the "
+            "paper's one-step-ahead prediction. n3 in s^2/rad^2 "
             "(and per deg^2, the paper's reading: 0.0669).")
     atomic_write_text(table.with_suffix(".md"), "# Fig. 5 equivalent: Nomoto identification\n\n"
                       + note + "\n\n" + _markdown(rows) + "\n")

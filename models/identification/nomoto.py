@@ -41,8 +41,12 @@ import time
 
 import numpy as np
 
+from models.identification.rate_model import (estimate_initial_state, k_step_ahead, rate_params_to_nomoto,
+                                              scaled_inverse_gram, simulate_rate_model, smooth_heading)
 from models.nomoto import NomotoParams, NomotoPlant
 from models.testlog import TestLog
+
+__all__ = ["METHODS", "NomotoFit", "simulate_rate_model", "k_step_ahead"]
 
 METHODS = ("ls", "shooting")
 PARAM_NAMES = ("K", "T", "n3", "b0")
@@ -56,110 +60,6 @@ def _record(X, rudder_rad=None, heading_rad=None, yaw_rate_rad_s=None):
         raise ValueError("fit/predict needs a TestLog or (time_s, rudder_rad, heading_rad) arrays")
     log = TestLog(time_s=X, rudder_rad=rudder_rad, heading_rad=heading_rad, yaw_rate_rad_s=yaw_rate_rad_s)
     return log.time_s, log.rudder_rad, log.heading_rad, log.yaw_rate_rad_s
-
-
-def smooth_heading(t, psi, window_s: float = 2.0):
-    """Heading and yaw rate from a cubic Savitzky-Golay filter over ``window_s`` seconds.
-
-    Non-uniform records are resampled on a uniform grid at the median period first.
-    """
-    from scipy.signal import savgol_filter
-    h = float(np.median(np.diff(t)))
-    uniform = np.allclose(np.diff(t), h, rtol=1e-6, atol=1e-9)
-    grid = t if uniform else np.arange(t[0], t[-1] + 0.5 * h, h)
-    y = psi if uniform else np.interp(grid, t, psi)
-    win = max(int(round(window_s / h)) | 1, 5)
-    if win > y.size:
-        win = y.size if y.size % 2 else y.size - 1
-    ps = savgol_filter(y, win, 3, mode="interp")
-    rs = savgol_filter(y, win, 3, deriv=1, delta=h, mode="interp")
-    if uniform:
-        return ps, rs
-    return np.interp(t, grid, ps), np.interp(t, grid, rs)
-
-
-def rate_params_to_nomoto(theta, cov=None):
-    """(K, T, n3, b0), n1 and their covariance from (a, b, c, d) and its covariance."""
-    a, b, c, d = (float(v) for v in theta)
-    if d == 0.0:
-        raise ValueError("identified n1/T is zero: the record does not determine T")
-    s = 1.0 / abs(d)
-    values = np.array([a * s, s, c * s, b * s])
-    out_cov = None
-    if cov is not None:
-        sg = math.copysign(1.0, d)
-        G = np.zeros((4, 4))  # d(K, T, n3, b0) / d(a, b, c, d)
-        G[0, 0], G[0, 3] = s, -sg * a * s * s
-        G[1, 3] = -sg * s * s
-        G[2, 2], G[2, 3] = s, -sg * c * s * s
-        G[3, 1], G[3, 3] = s, -sg * b * s * s
-        out_cov = G @ cov @ G.T
-    return values, math.copysign(1.0, d), out_cov
-
-
-def simulate_rate_model(theta, t, delta, psi0: float, r0: float, substeps: int = 1) -> np.ndarray:
-    """Free-run (psi, r) of the rate form with ZOH rudder, RK4 (numpy); returns (n, 2)."""
-    a, b, c, d = theta
-    n = t.size
-    out = np.empty((n, 2))
-    psi, r = float(psi0), float(r0)
-    out[0] = psi, r
-    f = lambda r_, u_: a * u_ + b - c * r_ ** 3 - d * r_  # noqa: E731
-    for k in range(n - 1):
-        h = (t[k + 1] - t[k]) / substeps
-        u = delta[k]
-        for _ in range(substeps):
-            k1 = f(r, u)
-            k2 = f(r + 0.5 * h * k1, u)
-            k3 = f(r + 0.5 * h * k2, u)
-            k4 = f(r + h * k3, u)
-            psi += h * (r + (h / 6.0) * (k1 + k2 + k3))
-            r += (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-        out[k + 1] = psi, r
-    return out
-
-
-def scaled_inverse_gram(J: np.ndarray) -> np.ndarray:
-    """(J'J)^-1 computed on unit-norm columns (the columns differ by orders of magnitude)."""
-    norm = np.linalg.norm(J, axis=0)
-    norm[norm == 0] = 1.0
-    Js = J / norm
-    return np.linalg.pinv(Js.T @ Js) / np.outer(norm, norm)
-
-
-def _one_step(theta, h, delta, psi, r, substeps: int = 2) -> np.ndarray:
-    """Vectorised one-sample-ahead heading from each measured (psi_k, r_k), ZOH rudder, RK4."""
-    a, b, c, d = theta
-    f = lambda r_, u_: a * u_ + b - c * r_ ** 3 - d * r_  # noqa: E731
-    hs = h / substeps
-    psi, r = psi.astype(float).copy(), r.astype(float).copy()
-    for _ in range(substeps):
-        k1 = f(r, delta)
-        k2 = f(r + 0.5 * hs * k1, delta)
-        k3 = f(r + 0.5 * hs * k2, delta)
-        k4 = f(r + hs * k3, delta)
-        psi += hs * (r + (hs / 6.0) * (k1 + k2 + k3))
-        r += (hs / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-    return psi
-
-
-def estimate_initial_state(theta, t, delta, psi, r0_guess: float, window_s: float = 10.0):
-    """(psi0, r0) fitted to the first ``window_s`` seconds of heading (two Gauss-Newton steps).
-
-    A free-run validation starts from the record's initial state; taking the first noisy
-    sample and a differentiated rate instead adds an avoidable offset and drift.
-    """
-    k = max(int(np.searchsorted(t, t[0] + window_s)), 5)
-    k = min(k, t.size)
-    tt, dd, yy = t[:k], delta[:k], psi[:k]
-    x = np.array([psi[0], r0_guess], dtype=float)
-    scale = np.array([1e-3, 1e-4])
-    for _ in range(2):
-        base = simulate_rate_model(theta, tt, dd, *x)[:, 0]
-        J = np.column_stack([(simulate_rate_model(theta, tt, dd, *(x + scale * e))[:, 0] - base) / s
-                             for e, s in ((np.array([1.0, 0.0]), scale[0]), (np.array([0.0, 1.0]), scale[1]))])
-        x = x + np.linalg.lstsq(J, yy - base, rcond=None)[0]
-    return float(x[0]), float(x[1])
 
 
 class NomotoFit:
@@ -399,33 +299,42 @@ class NomotoFit:
             raise ValueError("this NomotoFit is not fitted yet; call fit() first")
 
     def predict(self, X, rudder_rad=None, heading_rad=None, yaw_rate_rad_s=None, *,
-                one_step: bool = False, x0=None) -> np.ndarray:
+                one_step: bool = False, horizon_s: float | None = None, x0=None) -> np.ndarray:
         """Predicted heading (rad) on a record.
 
         Free run (default) from ``x0 = (psi0, r0)``, by default fitted to the first 10 s of
-        the measured heading (:func:`estimate_initial_state`); ``one_step=True``: one-step-ahead from the
-        measured heading and rate at every sample, as in the paper's Fig. 5.
+        the measured heading (:func:`~models.identification.rate_model.estimate_initial_state`).
+        ``one_step=True``: one sample ahead from the measured heading and rate at every sample,
+        as in the paper's Fig. 5; ``horizon_s``: that many seconds ahead (the first samples,
+        which have no prediction, are NaN). The rate is the logged yaw rate, or the heading's
+        Savitzky-Golay derivative.
         """
         self._fitted()
         if heading_rad is None and not isinstance(X, TestLog):
             raise ValueError("predict needs a TestLog or (time_s, rudder_rad, heading_rad) arrays")
         t, delta, psi, r_meas = _record(X, rudder_rad, heading_rad, yaw_rate_rad_s)
         r_est = r_meas if r_meas is not None else smooth_heading(t, psi)[1]
-        if one_step:
-            out = np.empty_like(psi)
-            out[0] = psi[0]
-            out[1:] = _one_step(self.theta_, np.diff(t), delta[:-1], psi[:-1], r_est[:-1])
+        if one_step or horizon_s is not None:
+            steps = 1
+            if horizon_s is not None:
+                if not (math.isfinite(horizon_s) and horizon_s > 0):
+                    raise ValueError(f"horizon_s must be finite and > 0, got {horizon_s!r}")
+                steps = max(int(round(horizon_s / float(np.median(np.diff(t))))), 1)
+            out = np.full_like(psi, np.nan)
+            if one_step and horizon_s is None:
+                out[0] = psi[0]
+            out[steps:] = k_step_ahead(self.theta_, t, delta, psi, r_est, steps)
             return out
         if x0 is None:
             x0 = estimate_initial_state(self.theta_, t, delta, psi, r_est[0])
         return simulate_rate_model(self.theta_, t, delta, x0[0], x0[1])[:, 0]
 
     def heading_rms(self, X, rudder_rad=None, heading_rad=None, yaw_rate_rad_s=None, *,
-                    one_step: bool = False, x0=None) -> float:
-        """RMS heading prediction error (rad) on a record (free run or one-step-ahead)."""
+                    one_step: bool = False, horizon_s: float | None = None, x0=None) -> float:
+        """RMS heading prediction error (rad): free run, one-step or ``horizon_s`` ahead."""
         t, delta, psi, r = _record(X, rudder_rad, heading_rad, yaw_rate_rad_s)
-        pred = self.predict(t, delta, psi, r, one_step=one_step, x0=x0)
-        return float(np.sqrt(np.mean((pred - psi) ** 2)))
+        pred = self.predict(t, delta, psi, r, one_step=one_step, horizon_s=horizon_s, x0=x0)
+        return float(np.sqrt(np.nanmean((pred - psi) ** 2)))
 
     def score(self, X, rudder_rad=None, heading_rad=None, yaw_rate_rad_s=None) -> float:
         """Coefficient of determination R^2 of the free-run heading prediction."""

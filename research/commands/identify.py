@@ -4,9 +4,10 @@ Estimates K, T, n3 (n1) and b0 of eq. (7) from a test log in the CSV format of
 :mod:`models.testlog` (:class:`models.identification.nomoto.NomotoFit`). ``--json`` prints one
 object with K (1/s), T (s), n3 (s^2/rad^2), b0 (rad/s), their standard errors, the method and,
 with ``--validate``, ``validation_heading_rms_deg`` (free-run simulation of the validation test
-from its first sample) and ``validation_one_step_rms_deg``. ``--out DIR`` writes the estimate
-(JSON) and a training/validation figure (PDF + PNG + CSV). A bad log exits with status 2 and
-writes nothing.
+with its initial state fitted to the first 10 s), ``validation_10s_ahead_rms_deg`` (10 s ahead
+from every measured state) and ``validation_one_step_rms_deg`` (the paper's one-step-ahead).
+``--out DIR`` writes the estimate (JSON) and a training/validation figure (PDF + PNG + CSV). A
+bad log exits with status 2 and writes nothing.
 """
 from __future__ import annotations
 
@@ -43,6 +44,7 @@ def run_nomoto(args) -> int:
     if valid is not None:
         summary["validate_log"] = str(args.validate)
         summary["validation_heading_rms_deg"] = math.degrees(fit.heading_rms(valid))
+        summary["validation_10s_ahead_rms_deg"] = math.degrees(fit.heading_rms(valid, horizon_s=10.0))
         summary["validation_one_step_rms_deg"] = math.degrees(fit.heading_rms(valid, one_step=True))
     if args.out:
         write_outputs(fit, train, valid, summary, Path(args.out))
