@@ -248,7 +248,7 @@ class LTVMPC:
         try:
             if self.solver == "OSQP":
                 self.problem_.solve(solver="OSQP", warm_start=True, eps_abs=1e-4, eps_rel=1e-4,
-                                    max_iter=4000, polish=False, adaptive_rho=True)
+                                    max_iter=4000, adaptive_rho=True)
             else:
                 self.problem_.solve(solver="CLARABEL")
             ok = self.problem_.status in ("optimal", "optimal_inaccurate")
