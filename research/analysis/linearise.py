@@ -24,8 +24,7 @@ exactly T1 + T2 - T3). A course-unstable hull has one pole in the right half pla
 and, here, K < 0 and T < 0: the same model as ``T' r_dot - r = K' delta`` with n1 = -1,
 T' = -T, K' = -K (eq. 7 with n1 = -1).
 
-Jacobians come from the plant's single CasADi definition (``plant.jacobians``); if that call
-fails, the same exact derivative is formed here from ``plant.symbolic_derivatives``.
+Jacobians are exact, from the plant's single CasADi definition (``plant.jacobians``).
 """
 from __future__ import annotations
 
@@ -49,20 +48,8 @@ def plant_jacobians(plant, x, u) -> tuple[np.ndarray, np.ndarray]:
     u : array_like, shape (2,)
         Input (delta_c rad, n_c rev/s).
     """
-    try:
-        return plant.jacobians(x, u)
-    except RuntimeError:
-        # models.base names its CasADi Function "jac", a name CasADi reserves; same maths here
-        import casadi as ca
-        cache = plant._cache()
-        if "analysis_jacobians" not in cache:
-            xs = ca.SX.sym("x", plant.nx)
-            us = ca.SX.sym("u", plant.nu)
-            fx = plant.symbolic_derivatives(xs, us)
-            cache["analysis_jacobians"] = ca.Function(
-                "analysis_jacobians", [xs, us], [ca.jacobian(fx, xs), ca.jacobian(fx, us)])
-        a, b = cache["analysis_jacobians"](x, u)
-        return np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    a, b = plant.jacobians(x, u)
+    return np.asarray(a, dtype=float), np.asarray(b, dtype=float)
 
 
 @dataclass(frozen=True)
