@@ -3,4 +3,5 @@ returning a Markdown table (with ratios measured in the same run); the runner pr
 BENCHMARKS: tuple[str, ...] = (
     "benchmarks.bench_simulation",
     "benchmarks.bench_campaign",
+    "benchmarks.bench_identification",
 )
