@@ -36,7 +36,8 @@ class HeadingSMC:
 
     def __init__(self, model: NomotoParams = PAPER_NOMOTO, lam: float = 0.1, K_d: float = 0.4,
                  eta: float = 1.0, boundary_layer: float = 0.5, anti_windup: bool = True,
-                 integration_band_rad: float = math.inf):
+                 integration_band_rad: float = math.inf, reference_model: bool = False,
+                 reference_omega_rad_s: float = 0.3, reference_rate_fraction: float = 0.8):
         for name, v in (("lam", lam), ("K_d", K_d), ("eta", eta), ("boundary_layer", boundary_layer)):
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"HeadingSMC.{name} must be finite and > 0, got {v!r}")
@@ -44,27 +45,53 @@ class HeadingSMC:
         self.lam, self.K_d, self.eta, self.phi = lam, K_d, eta, boundary_layer
         self.anti_windup = anti_windup
         self.band = integration_band_rad
+        self.use_reference = reference_model
+        self.omega_ref = reference_omega_rad_s
+        # never ask for more than this fraction of the design model's full-rudder turning rate
+        self.rate_fraction = reference_rate_fraction
         self.params = {"T_s": model.T_s, "K_per_s": model.K_per_s, "n3_s2_per_rad2": model.n3_s2_per_rad2,
                        "n1": model.n1, "lam": lam, "K_d": K_d, "eta": eta, "boundary_layer": boundary_layer,
-                       "anti_windup": anti_windup, "integration_band_rad": integration_band_rad}
+                       "anti_windup": anti_windup, "integration_band_rad": integration_band_rad,
+                       "reference_model": reference_model, "reference_omega_rad_s": reference_omega_rad_s,
+                       "reference_rate_fraction": reference_rate_fraction}
 
     def reset(self, dt_s: float, rudder_max_rad: float) -> None:
         self.z = 0.0          # integral of the heading error (rad s)
         self.dt = dt_s
         self.rudder_max = rudder_max_rad
+        self.psi_ref = None   # reference-model state, set from the first measurement
+        self.r_ref = 0.0
+        self.r_ref_max = self.rate_fraction * abs(self.model.steady_rate(rudder_max_rad))
+
+    def _reference(self, psi: float, r: float, psi_d: float) -> tuple[float, float, float]:
+        """Rate-limited, critically damped second-order reference model: (psi_ref, r_d, r_d_dot)."""
+        if self.psi_ref is None:
+            self.psi_ref, self.r_ref = psi, r
+        w, dt = self.omega_ref, self.dt
+        acc = w * w * math.remainder(psi_d - self.psi_ref, 2 * math.pi) - 2.0 * w * self.r_ref
+        r_new = min(max(self.r_ref + acc * dt, -self.r_ref_max), self.r_ref_max)
+        acc = (r_new - self.r_ref) / dt
+        self.r_ref = r_new
+        self.psi_ref = math.remainder(self.psi_ref + r_new * dt, 2 * math.pi)
+        return self.psi_ref, r_new, acc
 
     def __call__(self, psi: float, r: float, psi_d: float) -> tuple[float, dict]:
         m, lam = self.model, self.lam
+        if self.use_reference:
+            psi_d, r_d, r_d_dot = self._reference(psi, r, psi_d)
+        else:
+            r_d = r_d_dot = 0.0
         err = math.remainder(psi - psi_d, 2 * math.pi)
-        sigma = -2.0 * lam * err - lam * lam * self.z
-        sigma_dot = -2.0 * lam * r - lam * lam * err
+        sigma = r_d - 2.0 * lam * err - lam * lam * self.z
+        sigma_dot = r_d_dot - 2.0 * lam * (r - r_d) - lam * lam * err
         s = r - sigma
         delta = (m.T_s * sigma_dot + (m.n3_s2_per_rad2 * r * r + m.n1) * sigma
                  - self.K_d * s - self.eta * sat(s / self.phi)) / m.K_per_s
         saturated = abs(delta) >= self.rudder_max
         if abs(err) < self.band and not (self.anti_windup and saturated and (delta > 0) == (err < 0)):
             self.z += err * self.dt
-        return delta, {"psi_err": err, "s": s, "int_psi_err": self.z, "delta_smc": delta}
+        return delta, {"psi_err": err, "s": s, "int_psi_err": self.z, "delta_smc": delta, "psi_ref": psi_d,
+                       "r_ref": r_d}
 
 
 class SpeedPI:
