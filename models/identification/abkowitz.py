@@ -18,15 +18,21 @@ with J the Jacobian of the residuals with respect to theta (relative units: thet
 theta_ref,i (1 + z_i)). Standard errors are sqrt(diag(F^-1)); 95 % intervals +-1.96 of them.
 
 Identifiability. :meth:`AbkowitzFit.identifiability` evaluates F on each test alone (relative
-units, at the residual noise of the combined fit) and reports its numerical rank, condition
-number and the coefficients whose relative standard error exceeds 50 % ("not identifiable from
-this test"). Measured on the tanker-model (docs/IDENTIFICATION.md): a zigzag leaves the
-high-order terms of large drift and yaw (Y_rrv, N_rrv, X_vvrr) and the propeller-race bias
-terms (Y_0, N_0) poorly determined; a turning circle determines the steady nonlinear terms but
-not the separation of the linear sway and yaw derivatives. The thrust / resistance terms (eta1,
-eta2, eta3, C_R) are collinear at constant shaft speed and are not freed by default; the
-added-mass terms (m - X_udot, m - Y_vdot, I_z - N_rdot) scale whole equations and are held at
-their reference values (``fixed``), as is usual when they come from empirical formulas.
+units, at a given measurement noise, by default the residual noise of the fit) and reports its
+rank, condition number and the coefficients whose relative standard error exceeds 50 % ("not identifiable from
+this test"). Measured on the tanker-model at 0.5 m/s with 1 mm/s noise on u, v and
+0.01 deg/s on r (docs/IDENTIFICATION.md has the table): every test alone gives a full-rank
+Fisher matrix, but a 20/20 zigzag leaves X_vv, X_rr, X_vr+m, X_vvrr, Y_r, Y_0 and Y_eee above
+50 %, a 10/10 zigzag adds X_ee, Y_v, Y_delta and Y_rrv (too little drift and rudder), and a
+turning circle alone cannot separate the linear sway derivatives (Y_v, Y_r, Y_delta above
+50 %, condition number ~3e6 against ~8e3 for a zigzag). The yaw-moment coefficients (N_v, N_r,
+N_delta, N_0, N_rrv) are determined by every zigzag to a few per cent. Y_0 (1.9e-6) and X_vv
+are not identifiable from any of the five tests nor from all together. The thrust /
+resistance terms (eta1, eta2, eta3, C_R) are not freed by default: freed with the others they
+make F rank-deficient (20 of 21, condition 2e16), since u' = u/U = cos(beta) stays near 1 and
+eta1 u'^2 cannot be told from C_R; the added-mass terms (m - X_udot, m - Y_vdot,
+I_z - N_rdot) scale whole equations and are held at their reference values, as is usual when
+they come from empirical formulas.
 """
 from __future__ import annotations
 
