@@ -86,6 +86,12 @@ def test_estimator_api_and_plant():
     params = fit.to_params()
     assert params.T_s == fit.T_ and params.K_per_s == fit.K_
     plant = fit.to_plant()
+    from research.registry import make_controller
+    from research.scenario import load_scenario
+    from research.simulator import simulate
+    sc = load_scenario("offset-start").replace(plant="nomoto")
+    run = simulate(sc, make_controller("vf-smc", sc), plant=plant)
+    assert run.success and run.metadata["plant"]["params"]["T_s"] == fit.T_
     again = zigzag(plant, 20.0)  # the identified plant runs the same test
     assert again.figures["period_s"] == pytest.approx(zigzag(NomotoPlant(), 20.0).figures["period_s"], rel=0.02)
     assert fit.score(log) > 0.999
@@ -144,11 +150,15 @@ def test_cli_bad_input_exits_2_and_writes_nothing(tmp_path, tanker_logs, capsys)
 def test_cli_manoeuvre_writes_a_log_that_identify_reads(tmp_path, capsys):
     out = tmp_path / "m"
     assert main(["manoeuvre", "zigzag", "--plant", "nomoto", "--angle", "20", "--out", str(out),
-                 "--noise-deg", "0.03", "--json"]) == 0
+                 "--noise-deg", "0.03", "--json", "--plot"]) == 0
     res = json.loads(capsys.readouterr().out)
     assert res["n_reversals"] == 4 and res["first_overshoot_deg"] > 0
     log = out / "zigzag_nomoto_20-20.csv"
-    assert log.is_file()
+    assert {p.name for p in out.iterdir()} == {f"zigzag_nomoto_20-20.{e}" for e in ("csv", "json", "pdf", "png")}
+    assert main(["manoeuvre", "turning", "--plant", "tanker-model", "--angle", "-35", "--duration", "60",
+                 "--json"]) == 0
+    turn = json.loads(capsys.readouterr().out)
+    assert turn["steady_turning_rate_deg_s"] < 0 and turn["tactical_diameter_m"] > 0
     assert main(["identify", "nomoto", str(log), "--method", "ls", "--json", "--out", str(tmp_path / "f")]) == 0
     res = json.loads(capsys.readouterr().out)
     assert res["K"] == pytest.approx(PAPER_NOMOTO.K_per_s, rel=0.02)

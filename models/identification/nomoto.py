@@ -146,9 +146,9 @@ class NomotoFit:
         self.theta_ = np.asarray(theta, dtype=float)
         self.theta_covariance_ = cov_theta
         values, n1, cov = rate_params_to_nomoto(self.theta_, cov_theta)
-        if not self.free_n1 and n1 < 0:
-            raise ValueError("the fit with n1 = 1 gives T < 0 (a course-unstable record); use free_n1 "
-                             "(--free-n1)")
+        if not self.free_n1 and (n1 < 0 or self.theta_[3] <= 1e-8):
+            raise ValueError("the fit with n1 = 1 gives T < 0 or T at its bound (a course-unstable "
+                             "record); use free_n1 (--free-n1)")
         self.K_, self.T_, self.n3_, self.b0_ = (float(v) for v in values)
         self.n1_ = float(n1)
         self.covariance_ = cov
