@@ -207,3 +207,18 @@ def test_abkowitz_identifiability_report(abkowitz_tests):
         AbkowitzFit().fit([abkowitz_tests[0].to_log(include_optional=False)])
     with pytest.raises(ValueError, match="unknown coefficient"):
         AbkowitzFit(free=("Yv", "Yq")).fit(logs)
+
+
+def test_cli_identify_abkowitz(tmp_path, abkowitz_tests, capsys):
+    paths = [write_log(tmp_path / f"t{i}.csv", m.to_log(rate_noise_rad_s=NOISE["r_rad_s"],
+                                                        velocity_noise_mps=1e-3, seed=i))
+             for i, m in enumerate(abkowitz_tests[:2] + abkowitz_tests[3:4])]
+    assert main(["identify", "abkowitz", *map(str, paths), "--free", "Nv,Nr,Ndelta,N0", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    ref = AbkowitzPlant().coefficients
+    for k in ("Nv", "Nr", "Ndelta", "N0"):
+        lo, hi = res["ci95"][k]
+        assert hi - lo < 0.2 * abs(getattr(ref, k))
+        assert abs(res["estimates"][k] - getattr(ref, k)) < 4 * res["std"][k]
+    assert len(res["identifiability"]) == 3
+    assert main(["identify", "abkowitz", str(paths[0]), "--free", "Nv,Nq"]) == 2

@@ -1,4 +1,5 @@
-"""``shipgnc identify nomoto TRAIN.csv [--validate OTHER.csv] [--method NAME] [--free-n1] [--json] [--out DIR]``.
+"""``shipgnc identify nomoto TRAIN.csv [--validate OTHER.csv] [--method NAME] [--free-n1] [--json] [--out DIR]``
+and ``shipgnc identify abkowitz LOG [LOG ...] [--free A,B,...] [--json]``.
 
 Estimates K, T, n3 (n1) and b0 of eq. (7) from a test log in the CSV format of
 :mod:`models.testlog` (:class:`models.identification.nomoto.NomotoFit`). ``--json`` prints one
@@ -7,7 +8,9 @@ with ``--validate``, ``validation_heading_rms_deg`` (free-run simulation of the 
 with its initial state fitted to the first 10 s), ``validation_10s_ahead_rms_deg`` (10 s ahead
 from every measured state) and ``validation_one_step_rms_deg`` (the paper's one-step-ahead).
 ``--out DIR`` writes the estimate (JSON) and a training/validation figure (PDF + PNG + CSV). A
-bad log exits with status 2 and writes nothing.
+bad log exits with status 2 and writes nothing. ``identify abkowitz`` prints the estimates of
+:class:`models.identification.abkowitz.AbkowitzFit` with standard errors, 95 % intervals and the
+per-test identifiability report (at the residual noise of the fit).
 """
 from __future__ import annotations
 
@@ -28,6 +31,35 @@ def register(sub) -> None:
     q.add_argument("--json", action="store_true", help="print exactly one JSON object")
     q.add_argument("--out", default=None, help="write the estimate (JSON) and a figure here")
     q.set_defaults(func=run_nomoto)
+    a = which.add_parser("abkowitz", help="coefficients of eqs. (26)-(27) from several tests")
+    a.add_argument("logs", nargs="+", help="test logs with u_mps, v_mps, yaw_rate_deg_s, propeller_rps")
+    a.add_argument("--free", default=None,
+                   help="comma-separated coefficients to estimate (default: the 17 force/moment terms)")
+    a.add_argument("--json", action="store_true", help="print exactly one JSON object")
+    a.set_defaults(func=run_abkowitz)
+
+
+def run_abkowitz(args) -> int:
+    """Estimates, standard errors, 95 % intervals and the per-test identifiability report."""
+    from models.identification.abkowitz import DEFAULT_FREE, AbkowitzFit
+    from models.testlog import read_log
+    from research.result import jsonable
+    free = DEFAULT_FREE if args.free is None else tuple(f.strip() for f in args.free.split(",") if f.strip())
+    logs = [read_log(p) for p in args.logs]
+    fit = AbkowitzFit(free=free).fit(logs)
+    summary = fit.summary()
+    summary["identifiability"] = fit.identifiability(logs, labels=[str(p) for p in args.logs])
+    if args.json:
+        print(json.dumps(jsonable(summary), allow_nan=False))
+        return 0
+    print(f"{'coefficient':>12} {'estimate':>12} {'std':>10} {'rel. std':>9}")
+    for k, v in fit.estimates_.items():
+        rel = fit.std_[k] / abs(v) if v else math.inf
+        print(f"{k:>12} {v:12.5g} {fit.std_[k]:10.3g} {rel:9.1%}")
+    for rep in summary["identifiability"]:
+        print(f"{rep['test']}: rank {rep['rank']}/{rep['n_free']}, condition {rep['condition']:.3g}, "
+              f"not identifiable: {', '.join(rep['not_identifiable']) or '-'}")
+    return 0
 
 
 def run_nomoto(args) -> int:
