@@ -30,25 +30,29 @@ def run(out_dir: Path, quick: bool = False) -> list[Path]:
         report = analyze(name, "vf-smc", simulate_guidance=not quick)
         sections.append(to_markdown(report))
         paths += write_plots(report, out)
-    scales = np.linspace(0.5, 1.5, 3 if quick else 9)
-    n3_scales = (0.0, 1.0, 4.0) if quick else (0.0, 0.5, 1.0, 2.0, 4.0)
-    kt, n3 = robustness.sweep(scales, n3_scales, backend="sequential" if quick else "processes",
-                              workers=None if quick else 2)
+    scales = np.linspace(0.5, 1.5, 2 if quick else 9)
+    n3_scales = (0.0, 10.0) if quick else (0.0, 0.5, 1.0, 2.0, 4.0, 10.0, 100.0)
+    backend = {"backend": "sequential"} if quick else {"backend": "processes", "workers": 2}
+    kt, n3 = robustness.sweep(scales, n3_scales, **backend)
+    kt_wide = None
+    if not quick:  # where the regions end: K and T from 1/10 to 10 times the design model's
+        kt_wide, _ = robustness.sweep(np.geomspace(0.1, 10.0, 7), (), **backend)
     stem = out / "robustness_KT"
-    paths += robustness.plot(kt, n3, stem)
-    for frame, suffix in ((kt, ""), (n3, "_n3")):
+    paths += robustness.plot(kt, n3, stem, kt_wide)
+    frames = [(kt, ""), (n3, "_n3")] + ([(kt_wide, "_wide")] if kt_wide is not None else [])
+    for frame, suffix in frames:
         csv = out / f"robustness_KT{suffix}.csv"
         atomic_write_text(csv, frame.to_csv(index=False, float_format="%.6g"))
         paths.append(csv)
-    sections.append(robustness_markdown(kt, n3))
+    sections.append(robustness_markdown(kt, n3, kt_wide))
     md = out / "linear_analysis.md"
     atomic_write_text(md, "\n".join(sections))
     paths.append(md)
     return paths
 
 
-def robustness_markdown(kt, n3) -> str:
-    """Summary of the robustness sweep."""
+def robustness_markdown(kt, n3, kt_wide=None) -> str:
+    """Summary of the robustness sweep (and of the wide one, as two boolean maps)."""
     from research.analysis.robustness import positive_margins
     ok = positive_margins(kt)
     conv = kt["converged"].to_numpy(bool)
@@ -63,6 +67,13 @@ def robustness_markdown(kt, n3) -> str:
         lines.append(f"| {col} ({unit}) | {np.nanmin(v):.3g} | {np.nanmax(v):.3g} |")
     lines += ["", "n3 (does not enter the linear model at r = 0):", "",
               n3.to_markdown(index=False, floatfmt=".4g"), ""]
+    if kt_wide is not None:
+        wide = kt_wide.assign(margins=positive_margins(kt_wide))
+        for col, what in (("margins", "positive linear margins"), ("converged", "nonlinear run converges")):
+            table = wide.pivot(index="T_scale", columns="K_scale", values=col).map(lambda v: "yes" if v else "-")
+            table.index = [f"T x {v:.3g}" for v in table.index]
+            table.columns = [f"K x {v:.3g}" for v in table.columns]
+            lines += [f"Wide sweep, {what}:", "", table.to_markdown(), ""]
     return "\n".join(lines)
 
 

@@ -295,23 +295,26 @@ def plot_bode(loop: HeadingLoop, m: Margins, stem, omega=None) -> list:
     if math.isfinite(m.crossover_rad_s):
         k = int(np.argmin(np.abs(w - m.crossover_rad_s)))
         phase_deg -= 360.0 * math.ceil(phase_deg[k] / 360.0)
+    from matplotlib.ticker import NullLocator
     fig, (ax1, ax2) = figure(2, 1, size=(6.4, 4.6), sharex=True)
-    ax1.semilogx(w, mag_db)
+    ax2.set_xscale("log")
+    ax2.xaxis.set_minor_locator(NullLocator())  # minor log ticks cost more to draw than they tell
+    ax1.plot(w, mag_db)
     ax1.axhline(0.0, color="0.5", lw=0.7)
     ax1.set_ylabel("|L| (dB)")
-    ax2.semilogx(w, phase_deg)
+    ax2.plot(w, phase_deg)
     ax2.axhline(-180.0, color="0.5", lw=0.7)
     ax2.set_ylabel("arg L (deg)")
     ax2.set_xlabel("frequency (rad/s)")
     if math.isfinite(m.crossover_rad_s):
         for ax in (ax1, ax2):
             ax.axvline(m.crossover_rad_s, color="C1", ls="--", lw=0.8)
-        ax1.annotate(f"$\\omega_c$ = {m.crossover_rad_s:.3g} rad/s, PM = {m.phase_margin_deg:.1f} deg",
+        ax1.annotate(f"\u03c9c = {m.crossover_rad_s:.3g} rad/s, PM = {m.phase_margin_deg:.1f} deg",
                      (m.crossover_rad_s, 0.0), xytext=(5, 8), textcoords="offset points", fontsize=7)
     if math.isfinite(m.phase_crossover_rad_s):
         for ax in (ax1, ax2):
             ax.axvline(m.phase_crossover_rad_s, color="C3", ls=":", lw=0.8)
-        ax2.annotate(f"$\\omega_{{180}}$ = {m.phase_crossover_rad_s:.3g} rad/s, GM = {m.gain_margin_db:.1f} dB",
+        ax2.annotate(f"\u03c9180 = {m.phase_crossover_rad_s:.3g} rad/s, GM = {m.gain_margin_db:.1f} dB",
                      (m.phase_crossover_rad_s, -180.0), xytext=(-150, 10), textcoords="offset points", fontsize=7)
     csv = pd.DataFrame({"omega_rad_s": w, "magnitude_db": mag_db, "phase_deg": phase_deg,
                         "re": resp.real, "im": resp.imag})
@@ -330,8 +333,8 @@ def plot_nyquist(loop: HeadingLoop, m: Margins, stem, omega=None) -> list:
     w = np.logspace(-2, 2.5, 1500) if omega is None else np.asarray(omega, dtype=float)
     resp = frequency_response(loop.open_loop, w)
     fig, ax = figure(1, 1, size=(4.8, 4.4))
-    ax.plot(resp.real, resp.imag, "C0-", label=r"$L(j\omega)$, $\omega > 0$")
-    ax.plot(resp.real, -resp.imag, "C0--", lw=0.8, label=r"$\omega < 0$")
+    ax.plot(resp.real, resp.imag, "C0-", label="L(j\u03c9), \u03c9 > 0")
+    ax.plot(resp.real, -resp.imag, "C0--", lw=0.8, label="\u03c9 < 0")
     ax.plot([-1.0], [0.0], "r+", ms=10, mew=1.5)
     t = np.linspace(0.0, 2.0 * np.pi, 300)
     ax.plot(np.cos(t), np.sin(t), color="0.6", lw=0.6, label="unit circle")

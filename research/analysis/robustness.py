@@ -103,32 +103,56 @@ def positive_margins(kt) -> np.ndarray:
             & (kt["delay_margin_s"] > 0)).to_numpy()
 
 
-def plot(kt, n3, stem):
-    """One figure: phase margin over (K, T) with the nonlinear outcome marked, and n3."""
-    from research.plotting import figure, save
-    fig, (ax, ax2) = figure(1, 2, size=(8.4, 3.4), gridspec_kw={"width_ratios": [1.5, 1.0], "wspace": 0.55})
+def _kt_panel(ax, fig, kt, log_axes: bool, title: str) -> None:
+    """Phase margin over (K, T) scales, gain-margin contours, nonlinear outcome as markers."""
     ks = np.unique(kt["K_scale"])
     ts = np.unique(kt["T_scale"])
-    pm = kt.pivot(index="T_scale", columns="K_scale", values="phase_margin_deg").to_numpy()
-    mesh = ax.pcolormesh(ks, ts, pm, shading="nearest", cmap="viridis")
+    ok = positive_margins(kt)
+    pm = kt.assign(pm=np.where(ok, kt["phase_margin_deg"], np.nan)).pivot(
+        index="T_scale", columns="K_scale", values="pm").to_numpy()
+    ax.set_facecolor("0.8")  # no positive margins: grey
+    mesh = ax.pcolormesh(ks, ts, pm, shading="nearest", cmap="viridis", vmin=0.0)
     fig.colorbar(mesh, ax=ax, label="phase margin (deg)")
     gm = kt.pivot(index="T_scale", columns="K_scale", values="gain_margin_db").to_numpy()
-    if np.isfinite(gm).sum() > 3 and np.nanmax(gm) > np.nanmin(gm):
+    if not log_axes and np.isfinite(gm).sum() > 3 and np.nanmax(gm) > np.nanmin(gm):
         cs = ax.contour(ks, ts, gm, colors="w", linewidths=0.6, levels=4)
         ax.clabel(cs, fmt="GM %.0f dB", fontsize=6)
-    ok = kt["converged"].to_numpy(bool)
-    ax.plot(kt["K_scale"][ok], kt["T_scale"][ok], "o", mfc="none", mec="w", ms=5, label="nonlinear converges")
-    ax.plot(kt["K_scale"][~ok], kt["T_scale"][~ok], "rx", ms=6, label="does not converge")
+    conv = kt["converged"].to_numpy(bool)
+    ax.plot(kt["K_scale"][conv], kt["T_scale"][conv], "o", mfc="none", mec="w", ms=5,
+            label="nonlinear converges")
+    ax.plot(kt["K_scale"][~conv], kt["T_scale"][~conv], "rx", ms=6, label="does not converge")
     ax.plot([1.0], [1.0], "k*", ms=8, label="design model")
+    if log_axes:
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+    ax.set_title(title, fontsize=8)
     ax.set_xlabel("plant K / design K")
     ax.set_ylabel("plant T / design T")
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=3, fontsize=6, facecolor="0.75")
+
+
+def plot(kt, n3, stem, kt_wide=None):
+    """One figure: (a) the +-50 % grid, (b) optionally a wide log grid, (c) the n3 sweep.
+
+    Colour: phase margin where gain, phase and delay margins are all positive (grey: not);
+    white rings: the nonlinear run converges; red crosses: it does not.
+    """
+    from research.plotting import figure, save
+    panels = 3 if kt_wide is not None else 2
+    ratios = [1.5, 1.5, 1.0][3 - panels:] if panels == 2 else [1.5, 1.5, 1.0]
+    fig, axes = figure(1, panels, size=(4.2 * panels, 3.5),
+                       gridspec_kw={"width_ratios": ratios if panels == 3 else [1.5, 1.0], "wspace": 0.5})
+    _kt_panel(axes[0], fig, kt, False, "K, T within +-50 %")
+    if kt_wide is not None:
+        _kt_panel(axes[1], fig, kt_wide, True, "wide sweep (log axes)")
+    axes[0].legend(loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=3, fontsize=6, facecolor="0.75")
+    ax2 = axes[-1]
     t_conv = n3["convergence_time_s"].to_numpy(float)
     ax2.plot(n3["n3_scale"], np.where(np.isfinite(t_conv), t_conv, np.nan), "o-")
     bad = ~n3["converged"].to_numpy(bool)
     if bad.any():
         ax2.plot(n3["n3_scale"][bad], np.zeros(bad.sum()), "rx", label="does not converge")
         ax2.legend()
+    ax2.set_xscale("symlog", linthresh=1.0)
     ax2.set_title("n3 at design K, T (linear loop unchanged)", fontsize=8)
     ax2.set_xlabel("plant n3 / design n3")
     ax2.set_ylabel("convergence time to 0.05 m (s)")
