@@ -41,6 +41,8 @@ from models.nomoto import PAPER_NOMOTO, NomotoParams
 from research.path import PathTracker
 
 SCALE_Y_M, SCALE_PSI_RAD, SCALE_R_RAD_S = 1.0, 0.5, 0.05
+#: rows of the stage-coefficient Parameter: Ad entries, Bd entries, offsets, course-rate terms
+COEFFICIENTS = ("a_yp", "a_yr", "a_pr", "a_rr", "b_p", "b_r", "c_y", "c_p", "c_r", "v_p", "v_c")
 
 
 def current_estimate(obs) -> tuple[float, float]:
@@ -159,8 +161,9 @@ class LTVMPC:
         qy, qp, qr, rd, rdd, tf = self.weights
         y, p, r = cp.Variable(N + 1), cp.Variable(N + 1), cp.Variable(N + 1)
         d = cp.Variable(N)
-        par = {k: cp.Parameter(N) for k in ("a_yp", "a_yr", "a_pr", "a_rr", "b_p", "b_r", "c_y", "c_p", "c_r",
-                                              "v_p", "v_c")}
+        # every stage coefficient in one (11, N) Parameter: one value write (and check) a step
+        coef = cp.Parameter((len(COEFFICIENTS), N))
+        par = {k: coef[i] for i, k in enumerate(COEFFICIENTS)}
         z0 = cp.Parameter(3)
         d_prev = cp.Parameter()
         step0 = cp.Parameter(nonneg=True)  # first rudder move bound (scaled)
@@ -177,7 +180,7 @@ class LTVMPC:
         self.problem_ = cp.Problem(cp.Minimize(cost), cons)
         if not self.problem_.is_dpp():
             raise RuntimeError("LTV-MPC problem is not DPP")
-        self.vars_, self.par_, self.z0_, self.d_prev_, self.step0_ = (y, p, r, d), par, z0, d_prev, step0
+        self.vars_, self.coef_, self.z0_, self.d_prev_, self.step0_ = (y, p, r, d), coef, z0, d_prev, step0
         self._built_for = rudder_max_rad
 
     def reset(self, scenario, plant, seed=None) -> None:
@@ -211,8 +214,7 @@ class LTVMPC:
             pb, rb = np.interp(tt, grid, self.plan_p), np.interp(tt, grid, self.plan_r)
         a_all = U * np.cos(pb) - V * np.sin(pb)                     # d y_dot / d psi~
         fy_all = U * np.sin(pb) + V * np.cos(pb) - a_all * pb + c_perp  # affine part of y_dot
-        self.par_["v_p"].value = a_all[1:] * SCALE_PSI_RAD / U
-        self.par_["v_c"].value = fy_all[1:] / U
+        pv = {"v_p": a_all[1:] * SCALE_PSI_RAD / U, "v_c": fy_all[1:] / U}
         a, fy, pb, rb = a_all[:-1], fy_all[:-1], pb[:-1], rb[:-1]
         damp = (3.0 * m.n3_s2_per_rad2 * rb ** 2 + m.n1) / m.T_s
         fr = (2.0 * m.n3_s2_per_rad2 * rb ** 3 + b) / m.T_s  # affine part of r_dot
@@ -220,16 +222,16 @@ class LTVMPC:
         # second-order Taylor of the chain y <- psi~ <- r (Sy, Sp, Sr scale the states)
         Sy, Sp, Sr = SCALE_Y_M, SCALE_PSI_RAD, SCALE_R_RAD_S
         a_rr = 1.0 - damp * dt + 0.5 * (damp * dt) ** 2
-        pv = self.par_
-        pv["a_yp"].value = a * dt * Sp / Sy
-        pv["a_yr"].value = 0.5 * a * dt * dt * Sr / Sy
-        pv["a_pr"].value = (dt - 0.5 * damp * dt * dt) * Sr / Sp
-        pv["a_rr"].value = a_rr
-        pv["b_p"].value = np.full(N, 0.5 * dt * dt * kb / Sp)
-        pv["b_r"].value = (dt - 0.5 * damp * dt * dt) * kb / Sr
-        pv["c_y"].value = fy * dt / Sy
-        pv["c_p"].value = 0.5 * dt * dt * fr / Sp
-        pv["c_r"].value = (dt - 0.5 * damp * dt * dt) * fr / Sr
+        pv["a_yp"] = a * dt * Sp / Sy
+        pv["a_yr"] = 0.5 * a * dt * dt * Sr / Sy
+        pv["a_pr"] = (dt - 0.5 * damp * dt * dt) * Sr / Sp
+        pv["a_rr"] = a_rr
+        pv["b_p"] = np.full(N, 0.5 * dt * dt * kb / Sp)
+        pv["b_r"] = (dt - 0.5 * damp * dt * dt) * kb / Sr
+        pv["c_y"] = fy * dt / Sy
+        pv["c_p"] = 0.5 * dt * dt * fr / Sp
+        pv["c_r"] = (dt - 0.5 * damp * dt * dt) * fr / Sr
+        self.coef_.value = np.vstack([pv[k] for k in COEFFICIENTS])
 
     def __call__(self, t, obs):
         t0 = time.perf_counter()
@@ -247,7 +249,9 @@ class LTVMPC:
         failed = 0.0
         try:
             if self.solver == "OSQP":
-                self.problem_.solve(solver="OSQP", warm_start=True, eps_abs=1e-4, eps_rel=1e-4,
+                # the first solve after reset sets OSQP up afresh: a reused controller must not
+                # warm start from its previous run (bit-identical results for the same scenario)
+                self.problem_.solve(solver="OSQP", warm_start=self.plan_p is not None, eps_abs=1e-4, eps_rel=1e-4,
                                     max_iter=4000, adaptive_rho=True)
             else:
                 self.problem_.solve(solver="CLARABEL")

@@ -19,4 +19,5 @@ EXPERIMENTS: tuple[str, ...] = (
     "experiments.linear_analysis",
     "experiments.fig5_nomoto_identification",
     "experiments.closing_the_loop",
+    "experiments.comparison_study",
 )
