@@ -224,14 +224,14 @@ def test_guidance_rate_matches_simulated_decay(nomoto_lin):
     delta_m = 8.0
     pred = predicted_rate(cascade(nomoto_lin, smc, delta_m))
     assert pred < 0.9 * kinematic_rate(0.5, delta_m)  # the heading loop is not infinitely fast
-    for gain in (0.0, 0.4):
-        res = simulate_offset("nomoto", 0.2, delta_m, gain, duration_s=300.0)
+    for law in ("LOS", "vector field"):
+        res = simulate_offset("nomoto", 0.2, delta_m, law, duration_s=300.0)
         assert res.success
         sim = fitted_decay_rate(res.time, res.cross_track_m, (180.0, 300.0))
         assert sim == pytest.approx(pred, rel=0.10)
     # large Delta (guidance 10x slower than the heading loop): U/Delta itself, LOS
     delta_m = 60.0
-    res = simulate_offset("nomoto", 0.2, delta_m, 0.0, duration_s=300.0)
+    res = simulate_offset("nomoto", 0.2, delta_m, "LOS", duration_s=300.0)
     sim = fitted_decay_rate(res.time, res.cross_track_m, (100.0, 300.0))
     assert sim == pytest.approx(kinematic_rate(0.5, delta_m), rel=0.10)
 

@@ -21,7 +21,7 @@ the two loops are not separated in time scale. :func:`cascade` closes the linear
 
 and :func:`predicted_rate` returns its slowest decay rate -max Re(eig) (1/s). Straight path along
 north (gamma_p = 0), so y_e = y. :func:`simulate_offset` and :func:`fitted_decay_rate` check both
-predictions against the nonlinear simulation from a small offset.
+predictions against the nonlinear simulation (``vf-smc`` and ``los-smc``) from a small offset.
 """
 from __future__ import annotations
 
@@ -122,13 +122,23 @@ def offset_scenario(plant_name: str = "nomoto", offset_m: float = 0.2, duration_
         "path": {"waypoints_m": [[0.0, 0.0], [length, 0.0]], "speed_mps": speed_mps}})
 
 
-def simulate_offset(plant_name: str = "nomoto", offset_m: float = 0.2, delta_m: float = 5.16,
-                    theta_gain_per_m: float = 0.4, duration_s: float = 400.0):
-    """Nonlinear run of ``vf-smc`` (theta_gain 0 is LOS) from a small offset; returns the Result."""
+def simulate_offset(plant_name: str = "nomoto", offset_m: float = 0.2, delta_m: float = 8.0,
+                    law: str = "vector field", duration_s: float = 400.0, theta_gain_per_m: float = 0.4):
+    """Nonlinear run from a small offset; returns the Result.
+
+    ``law="vector field"``: ``vf-smc`` with Delta = ``delta_m`` and theta = gain |y_e| + 1;
+    ``law="LOS"``: ``los-smc`` with constant look-ahead ``delta_m`` and drift compensation (as in
+    :func:`cascade`). Both use the same SMC autopilot.
+    """
     from research.registry import make_controller
     from research.simulator import simulate
     scenario = offset_scenario(plant_name, offset_m, duration_s)
-    controller = make_controller("vf-smc", delta_m=delta_m, theta_gain_per_m=theta_gain_per_m)
+    if law == "vector field":
+        controller = make_controller("vf-smc", delta_m=delta_m, theta_gain_per_m=theta_gain_per_m)
+    elif law == "LOS":
+        controller = make_controller("los-smc", lookahead_m=delta_m, drift_compensation=True)
+    else:
+        raise ValueError(f"law: {law!r} not allowed; allowed: 'vector field', 'LOS'")
     return simulate(scenario, controller)
 
 
@@ -173,8 +183,8 @@ def guidance_checks(plant, smc, deltas_m=(5.16, 50.0), offset_m: float = 0.2,
     rows = []
     for delta_m in deltas_m:
         sys = cascade(lin, smc, delta_m)
-        for law, gain in (("LOS", 0.0), ("vector field", 0.4)):
-            res = simulate_offset(plant.name, offset_m, delta_m, gain, duration_s)
+        for law in ("LOS", "vector field"):
+            res = simulate_offset(plant.name, offset_m, delta_m, law, duration_s)
             rate = fitted_decay_rate(res.time, res.cross_track_m, (0.6 * duration_s, duration_s))
             rows.append(GuidanceCheck(law, float(delta_m), kinematic_rate(lin.op.speed_mps, delta_m),
                                       predicted_rate(sys), rate))
