@@ -292,14 +292,19 @@ class NMPC:
             out[:, i] = (x0, y0, math.cos(gam), math.sin(gam))
         return out.ravel(order="F")
 
+    def cold_guess(self, z0: np.ndarray, pm: np.ndarray):
+        """Cold initial guess: the roll-out of the model holding the previous rudder command."""
+        w = np.zeros(self.built_["nx"])
+        zs = self._rollout(z0, pm)
+        w[self._iz.ravel()] = zs.ravel()
+        w[self._id] = z0[4]
+        return w, zs
+
     def _guess(self, z0, pm):
         """Shifted previous solution (interpolated by one control period), else a roll-out."""
         b = self.built_
         if self.sol_ is None or not self.warm_start:
-            w = np.zeros(b["nx"])
-            zs = self._rollout(z0, pm)
-            w[self._iz.ravel()] = zs.ravel()
-            w[self._id] = z0[4]
+            w, zs = self.cold_guess(z0, pm)
             return w, None, None, zs
         x, lam_x, lam_g = self.sol_
         frac = self.h / self.dt_s
@@ -320,6 +325,7 @@ class NMPC:
         z0 = np.array([obs.x, obs.y, obs.psi, obs.r, self.last_cmd])
         w0, lam_x, lam_g, zs = self._guess(z0, pm)
         p = np.concatenate([z0, pm, self._stage_path(zs, seg), self.obs_par])
+        self.last_p_ = p  # the parameter vector of this step's NLP (benchmarks replay it)
         args = {"x0": w0, "p": p, "lbx": self.lbx, "ubx": self.ubx, "lbg": self.lbg, "ubg": self.ubg}
         if lam_x is not None:
             args["lam_x0"], args["lam_g0"] = lam_x, lam_g

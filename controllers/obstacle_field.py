@@ -10,11 +10,23 @@ takes the arctangent of a vector. We keep the paper's intent (documented in docs
   vector-field course chi_v toward n, i.e. away from the obstacle;
 * the result is a bounded course correction added to psi_v (eq. 24)::
 
-      psi_r,i = s_i * min(A * G_i(p), psi_r_max, angle(chi_v, n_i)),  s_i = side of n_i w.r.t. chi_v
-      psi_d   = psi_v + sum_i f_i psi_r,i                              (eq. 24, f_i of eq. 25)
+      psi_d = psi_v + sum_i f_i psi_r,i                               (eq. 24, f_i of eq. 25)
 
-  so the correction never turns the course past the repelling direction, vanishes when the ship
-  already moves straight away, and is at most psi_r_max.
+  With the risk gate on (the paper's cases a, c and the multi-obstacle runs), f_i = 1 while the
+  velocity the guidance is about to choose (the vector-field course chi_v at the current speed)
+  lies in obstacle i's VO cone, and the correction is the Gaussian share of the turn that leaves
+  the cone::
+
+      psi_r,i = s_i * min(A G_i(p), escape_i),   escape_i = edge angle - (chi_v - bearing) + margin
+
+  so it is exactly zero outside every cone, never turns the course beyond the cone edge (the
+  tangent to the ConfP, plus a 10 deg margin) and the ship passes at the ConfP distance instead
+  of being pushed radially away. With the gate off (cases b and d) f_i = 1 everywhere and the
+  field pushes radially: the course turns toward n_i by ``min(A G_i, psi_r_max, angle(chi_v, n_i))``,
+  which is what makes those runs longer, as in the paper.
+* Why the desired velocity in the gate: the paper's "if the ship chooses a velocity from the VO
+  set, the ship collides". Testing the actual velocity instead makes the gate chatter: the
+  correction takes the ship out of the cone, the gate opens, the vector field turns it back in.
 * Symmetric case: when the obstacle is dead ahead (centre within 1 cm of the course line), n is
   opposite to chi_v and
   the side is undetermined; the rule is to alter course to starboard (s = +1) and pass the
@@ -39,7 +51,7 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any, Mapping
 
-from controllers.velocity_obstacle import ConflictDomain, in_velocity_obstacle
+from controllers.velocity_obstacle import ConflictDomain, cone_edges, in_velocity_obstacle
 
 
 @dataclass(frozen=True)
@@ -73,13 +85,18 @@ class AvoidanceSettings:
     amplitude_rad: float = 4.0
     max_correction_rad: float = math.pi / 2
     domain_margin_m: float = 0.5
-    slow_speed_ratio: float = 0.6
+    slow_speed_ratio: float = 0.8
     awareness_m: float = 8.0
     gate_velocity: str = "desired"
+    bound: str = "cone-edge"
+    escape_margin_rad: float = math.radians(10.0)
 
-    _DEG_KEYS = {"amplitude_deg": "amplitude_rad", "max_correction_deg": "max_correction_rad"}
+    _DEG_KEYS = {"amplitude_deg": "amplitude_rad", "max_correction_deg": "max_correction_rad",
+                 "escape_margin_deg": "escape_margin_rad"}
 
     def __post_init__(self) -> None:
+        if self.bound not in ("cone-edge", "radial"):
+            raise ValueError(f"avoidance.bound: {self.bound!r} not allowed; allowed: 'cone-edge', 'radial'")
         if self.gate_velocity not in ("desired", "actual", "either"):
             raise ValueError(f"avoidance.gate_velocity: {self.gate_velocity!r} not allowed; "
                              "allowed: 'desired', 'actual', 'either'")
@@ -87,6 +104,7 @@ class AvoidanceSettings:
             if not isinstance(getattr(self, key), bool):
                 raise ValueError(f"avoidance.{key}: expected true or false")
         checks = {"amplitude_rad": (0.0, 100.0), "max_correction_rad": (0.0, math.pi),
+                  "escape_margin_rad": (0.0, 0.5),
                   "domain_margin_m": (0.0, 1e3), "slow_speed_ratio": (0.05, 1.0),
                   "awareness_m": (0.0, 1e4)}
         for key, (lo, hi) in checks.items():
@@ -167,6 +185,26 @@ def repelling_correction(chi_v: float, dx: float, dy: float, g: float,
     return side * min(amplitude_rad * g, max_correction_rad, angle)
 
 
+def cone_edge_correction(dom, x: float, y: float, chi_v: float, g: float, st: "AvoidanceSettings",
+                         side: float | None) -> float:
+    """Gated correction: the Gaussian share A G of the turn that takes chi_v out of the VO cone.
+
+    psi_r = s * min(A G, escape), escape = angle from chi_v to the cone edge on side s plus
+    ``escape_margin_rad``. It is zero outside the cone and never turns the course further than the
+    edge (tangent to the ConfP), so the ship passes at the ConfP distance instead of being pushed
+    radially away; the side s is the nearer edge (ties: starboard) unless latched.
+    """
+    base, a_left, a_right = cone_edges(dom, x, y)
+    off = math.remainder(chi_v - base, 2 * math.pi)      # > 0: chi_v to starboard of the centre line
+    if side is None:
+        side = 1.0 if off >= -1e-12 else -1.0
+    edge = a_right if side > 0 else a_left
+    escape = (edge - side * off) + st.escape_margin_rad  # rotation on side s to reach the edge
+    if escape <= 0.0:
+        return 0.0
+    return side * min(st.amplitude_rad * g, escape, math.pi)
+
+
 class ObstacleField:
     """Evaluates eq. (24) for a fixed set of obstacles (precomputes eq. 18 and the ConfP)."""
 
@@ -205,8 +243,11 @@ class ObstacleField:
                 self.sides[i] = None
             elif self.sides[i] is None and st.amplitude_rad * g > LATCH_THRESHOLD_RAD:
                 self.sides[i] = repelling_side(chi_v, dx, dy)
-            psi_r = repelling_correction(chi_v, dx, dy, g, st.amplitude_rad, st.max_correction_rad,
-                                         self.sides[i])
+            if st.risk_gate and st.bound == "cone-edge":
+                psi_r = f * cone_edge_correction(dom, x, y, chi_v, g, st, self.sides[i])
+            else:
+                psi_r = repelling_correction(chi_v, dx, dy, g, st.amplitude_rad, st.max_correction_rad,
+                                             self.sides[i])
             total += f * psi_r
             dist = math.hypot(dx, dy)
             if dist < dom.semi_major_m + st.awareness_m and (dx * dvx + dy * dvy) < 0.0:

@@ -8,12 +8,15 @@ sqrt(2) w/2 + margin for an l x w rectangle (the smallest ellipse through its co
 the margin). While the ship's reference point stays outside the ConfP no point of its hull can
 touch the obstacle.
 
-Cone (eqs. 22-23). With P the vector from the ship to the ConfP centre and e the ConfP
-half-width perpendicular to P (the support distance of the ellipse, exact for a circle),
+Cone (eqs. 22-23). With P the vector from the ship to the ConfP centre,
 
     alpha = arcsin(e / |P|),   P_left = R(-alpha + pi/2) P/|P|,   P_right = R(alpha - pi/2) P/|P|
 
-and v is in the VO (eq. 21) when v . P_left >= 0 and v . P_right >= 0, with v != 0. R(theta)
+and v is in the VO (eq. 21) when v . P_left >= 0 and v . P_right >= 0, with v != 0. For a
+circular ConfP this is exact. For an ellipse the tangent cone is not symmetric about P and
+arcsin(e/|P|) with any single e is wrong on one side (seen along its long axis it is too narrow),
+so we use the exact tangent half-angles alpha_left, alpha_right of the ellipse in eq. (22), one for
+each edge (:func:`cone_edges`). R(theta)
 is eq. (2) in the North-East frame, so a positive theta turns to starboard: P_left is the
 inward normal of the port edge of the cone. Inside the ConfP (|P| <= e) alpha = pi/2 and any
 velocity with a component toward the centre is in the VO.
@@ -61,23 +64,47 @@ def rot(theta: float, vx: float, vy: float) -> tuple[float, float]:
     return c * vx - s * vy, s * vx + c * vy
 
 
+def cone_edges(domain: ConflictDomain, x: float, y: float) -> tuple[float, float, float]:
+    """(bearing of the ConfP centre, alpha_left, alpha_right) of the exact tangent cone (rad).
+
+    The ellipse is the affine image of a unit circle, and affine maps keep tangency: the tangent
+    points from the ship are mapped from those of the unit circle, so the edges are exact for any
+    ellipse (for a circle alpha_left = alpha_right = arcsin(R/|P|), eq. 23). Inside the ConfP
+    both half-angles are pi/2.
+    """
+    cx, cy = domain.center_m
+    base = math.atan2(cy - y, cx - x)
+    c, s = math.cos(domain.orientation_rad), math.sin(domain.orientation_rad)
+    wx, wy = x - cx, y - cy
+    px, py = (c * wx + s * wy) / domain.semi_major_m, (-s * wx + c * wy) / domain.semi_minor_m
+    rho = math.hypot(px, py)
+    if rho <= 1.0:
+        return base, math.pi / 2, math.pi / 2
+    theta0, spread = math.atan2(py, px), math.acos(1.0 / rho)
+    halves = []
+    for t in (theta0 + spread, theta0 - spread):
+        qa, qb = domain.semi_major_m * math.cos(t), domain.semi_minor_m * math.sin(t)
+        qx, qy = cx + c * qa - s * qb, cy + s * qa + c * qb
+        halves.append(math.remainder(math.atan2(qy - y, qx - x) - base, 2 * math.pi))
+    lo, hi = min(halves), max(halves)
+    return base, -lo, hi   # port edge at base - alpha_left, starboard edge at base + alpha_right
+
+
 def cone(domain: ConflictDomain, x: float, y: float):
-    """(alpha rad, P_left, P_right) of eqs. (22)-(23) for a ship at (x, y)."""
-    px, py = domain.center_m[0] - x, domain.center_m[1] - y
-    dist = math.hypot(px, py)
-    if dist == 0.0:
-        return math.pi / 2, (0.0, 0.0), (0.0, 0.0)
-    ux, uy = px / dist, py / dist
-    e = domain.half_width(-uy, ux)
-    alpha = math.pi / 2 if e >= dist else math.asin(e / dist)  # eq. (23)
-    return alpha, rot(-alpha + math.pi / 2, ux, uy), rot(alpha - math.pi / 2, ux, uy)  # eq. (22)
+    """(alpha, P_left, P_right) of eqs. (22)-(23) for a ship at (x, y).
+
+    ``alpha`` is (alpha_left, alpha_right) of :func:`cone_edges`; for a circle both equal
+    arcsin(e/|P|) and the normals are exactly eq. (22): P_left = R(-alpha + pi/2) P/|P|,
+    P_right = R(alpha - pi/2) P/|P|.
+    """
+    base, a_left, a_right = cone_edges(domain, x, y)
+    ux, uy = math.cos(base), math.sin(base)
+    return (a_left, a_right), rot(-a_left + math.pi / 2, ux, uy), rot(a_right - math.pi / 2, ux, uy)
 
 
 def in_velocity_obstacle(domain: ConflictDomain, x: float, y: float, vx: float, vy: float) -> bool:
     """Eq. (21): is the velocity (vx, vy) (m/s) inside the VO cone of ``domain``?"""
     if vx == 0.0 and vy == 0.0:
         return False
-    alpha, (lx, ly), (rx, ry) = cone(domain, x, y)
-    if lx == 0.0 and ly == 0.0:
-        return True
+    _, (lx, ly), (rx, ry) = cone(domain, x, y)
     return vx * lx + vy * ly >= 0.0 and vx * rx + vy * ry >= 0.0

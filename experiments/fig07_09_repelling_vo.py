@@ -18,7 +18,7 @@ def run(out_dir: Path, quick: bool = False) -> list[Path]:
     out_dir = Path(out_dir)
     sc = load_scenario("paper-c")
     obs = sc.obstacles[0]
-    fld = ObstacleField(sc.obstacles, AvoidanceSettings(risk_gate=False), 2.58, 0.43)
+    fld = ObstacleField(sc.obstacles, AvoidanceSettings(risk_gate=False, bound="radial"), 2.58, 0.43)
     dom = fld.domains[0]
     chi_v = sc.path.segment(0)[2]
     n = 31 if quick else 61
@@ -50,12 +50,12 @@ def run(out_dir: Path, quick: bool = False) -> list[Path]:
     # Figs. 8-9: the VO cone from a ship position, with ConfP
     ax = axes[1]
     ship = (obs.center_m[0] - 7.0, obs.center_m[1] - 3.5)
-    alpha, pl, pr = cone(dom, *ship)
+    (a_left, a_right), pl, pr = cone(dom, *ship)
     px, py = dom.center_m[0] - ship[0], dom.center_m[1] - ship[1]
     base = math.atan2(py, px)
     reach = 1.6 * math.hypot(px, py)
-    left = (ship[0] + reach * math.cos(base - alpha), ship[1] + reach * math.sin(base - alpha))
-    right = (ship[0] + reach * math.cos(base + alpha), ship[1] + reach * math.sin(base + alpha))
+    left = (ship[0] + reach * math.cos(base - a_left), ship[1] + reach * math.sin(base - a_left))
+    right = (ship[0] + reach * math.cos(base + a_right), ship[1] + reach * math.sin(base + a_right))
     ax.add_patch(Polygon([(ship[1], ship[0]), (left[1], left[0]), (right[1], right[0])], closed=True,
                          color="tab:red", alpha=0.15, label="VO cone (eq. 21)"))
     ax.add_patch(Ellipse((dom.center_m[1], dom.center_m[0]), 2 * dom.semi_major_m, 2 * dom.semi_minor_m,
@@ -67,7 +67,8 @@ def run(out_dir: Path, quick: bool = False) -> list[Path]:
                     arrowprops={"arrowstyle": "->", "color": "k"})
         ax.text(ship[1] + 2.2 * vec[1], ship[0] + 2.2 * vec[0], name, fontsize=8)
     ax.plot(ship[1], ship[0], "bs", label="ship")
-    ax.set_title(rf"Figs. 8-9: VO, $\alpha$ = {math.degrees(alpha):.1f} deg (eq. 23)", fontsize=9)
+    ax.set_title(rf"Figs. 8-9: VO cone, $\alpha_l$ = {math.degrees(a_left):.1f}, "
+                 rf"$\alpha_r$ = {math.degrees(a_right):.1f} deg", fontsize=9)
     ax.set_xlabel("East y (m)")
     ax.set_ylabel("North x (m)")
     ax.set_aspect("equal")

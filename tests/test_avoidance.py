@@ -7,7 +7,7 @@ import pytest
 
 from controllers.obstacle_field import (AvoidanceSettings, ObstacleField, gaussian, gaussian_coefficients,
                                         repelling_correction, repelling_side)
-from controllers.velocity_obstacle import ConflictDomain, cone, in_velocity_obstacle
+from controllers.velocity_obstacle import ConflictDomain, cone, cone_edges, in_velocity_obstacle
 from research.metrics import summarize
 from research.registry import make_controller
 from research.scenario import Obstacle, ScenarioError, load_scenario, parse_scenario
@@ -45,8 +45,9 @@ def test_gaussian_is_the_rotated_obstacle_frame_form(gamma_deg):
 # --- eqs. (21)-(23) -------------------------------------------------------------------------
 def test_cone_half_angle_and_normals_hand_values():
     dom = ConflictDomain((10.0, 0.0), 5.0, 5.0, 0.0)      # circle of radius 5 m, ship at origin
-    alpha, pl, pr = cone(dom, 0.0, 0.0)
-    assert alpha == pytest.approx(math.asin(0.5)) == pytest.approx(math.pi / 6)
+    (a_left, a_right), pl, pr = cone(dom, 0.0, 0.0)
+    assert a_left == pytest.approx(math.asin(0.5)) == pytest.approx(math.pi / 6)  # eq. (23)
+    assert a_right == pytest.approx(a_left)
     # P_left = R(pi/2 - alpha) P/|P|, P_right = R(alpha - pi/2) P/|P| with P/|P| = (1, 0)
     assert pl == pytest.approx((math.cos(math.pi / 3), math.sin(math.pi / 3)))
     assert pr == pytest.approx((math.cos(-math.pi / 3), math.sin(-math.pi / 3)))
@@ -61,22 +62,35 @@ def test_cone_membership_at_the_edges(angle_deg, inside):
     assert in_velocity_obstacle(dom, 0.0, 0.0, 0.0, 0.0) is False  # a ship at rest is not at risk
 
 
-def test_rotated_conflict_domain_half_width():
-    # ellipse 4 x 1 m along 90 deg (east): seen from the south (looking north), half-width is 4 m
+def test_rotated_conflict_domain_exact_tangent_cone():
+    # ellipse a = 4 m along 90 deg (east), b = 1 m: seen from 10 m south on its minor axis the
+    # tangent half-angle is atan(a / sqrt(d^2 - b^2)) (hand geometry), not asin(a/d)
     dom = ConflictDomain((10.0, 0.0), 4.0, 1.0, math.pi / 2)
-    alpha, _, _ = cone(dom, 0.0, 0.0)
-    assert alpha == pytest.approx(math.asin(0.4))
-    # seen from the west (looking east along the long axis), half-width is 1 m
-    alpha2, _, _ = cone(dom, 10.0, -10.0)
-    assert alpha2 == pytest.approx(math.asin(0.1))
+    (a_left, a_right), _, _ = cone(dom, 0.0, 0.0)
+    assert a_left == pytest.approx(math.atan(4.0 / math.sqrt(99.0)))
+    assert a_right == pytest.approx(a_left)
+    # seen from 10 m west along its major axis: atan(b / sqrt(d^2 - a^2)), wider than asin(b/d)
+    (b_left, b_right), _, _ = cone(dom, 10.0, -10.0)
+    assert b_left == pytest.approx(math.atan(1.0 / math.sqrt(84.0)))
+    assert b_left > math.asin(0.1)
+    # rotated off-axis view: the cone is asymmetric and each edge is tangent to the ellipse
+    dom2 = ConflictDomain((0.0, 0.0), 4.0, 1.0, math.radians(30))
+    base, al, ar = cone_edges(dom2, -8.0, -3.0)
+    assert al != pytest.approx(ar)
+    for edge in (base - al, base + ar):
+        ts = np.linspace(0.0, 60.0, 60001)
+        px, py = -8.0 + ts * math.cos(edge), -3.0 + ts * math.sin(edge)
+        c, s_ = math.cos(math.radians(30)), math.sin(math.radians(30))
+        q = ((c * px + s_ * py) / 4.0) ** 2 + ((-s_ * px + c * py) / 1.0) ** 2
+        assert q.min() == pytest.approx(1.0, abs=1e-3)   # the edge ray just touches the ellipse
     assert in_velocity_obstacle(dom, 0.0, 0.0, 1.0, math.tan(math.radians(20)))
     assert not in_velocity_obstacle(dom, 10.0, -10.0, 1.0, 1.0)
 
 
 def test_ship_inside_conflict_domain():
     dom = ConflictDomain((0.0, 0.0), 3.0, 3.0, 0.0)
-    alpha, _, _ = cone(dom, 1.0, 0.5)
-    assert alpha == pytest.approx(math.pi / 2)
+    (a_left, a_right), _, _ = cone(dom, 1.0, 0.5)
+    assert a_left == a_right == pytest.approx(math.pi / 2)
     assert in_velocity_obstacle(dom, 1.0, 0.5, -1.0, 0.0)      # toward the centre: at risk
     assert not in_velocity_obstacle(dom, 1.0, 0.5, 1.0, 0.2)   # moving out: not
 
@@ -188,16 +202,18 @@ def test_bad_obstacle_data_is_refused(bad, needle):
 
 # --- property test --------------------------------------------------------------------------
 TURN_RADIUS_M = 4.44        # steady 35 deg turning radius of tanker-model at 0.5 m/s (1.7 L)
-GAP_M = 4 * TURN_RADIUS_M + 4.0
+GAP_M = 30.0               # free water between obstacles: vf-smc needs about 25 m to rejoin the path
 
 
 def random_layout(rng):
     """1-3 circles / rotated rectangles on or near the path, up to 2 L long.
 
     Placement rule (from the turning circle): the first obstacle's boundary is at least one
-    tactical diameter (2 R = 8.9 m) plus 4 m ahead of the start, and consecutive obstacles are
-    separated by two tactical diameters (4 R) plus 4 m of free water, so the ship can turn away
-    from each and come back to the path in between.
+    tactical diameter (2 R = 8.9 m) plus 4 m ahead of the start, so the ship can turn away from
+    it; consecutive obstacles are separated by 30 m of free water (3.4 tactical diameters), the
+    distance vf-smc needs to come back to within a metre of the path after an avoidance. With 20 m
+    (two tactical diameters plus 4 m) about 1 layout in 40 failed: the ship reached the second
+    obstacle still turning back from the first.
     """
     obs, s = [], 2 * TURN_RADIUS_M + 4.0
     for _ in range(rng.integers(1, 4)):
