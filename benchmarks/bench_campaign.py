@@ -1,6 +1,6 @@
 """Campaign backends: N closed-loop runs sequentially, on a process pool and on a Dask LocalCluster.
 
-The same cases (``offset-start``, ``vf-smc``, Monte Carlo over the initial heading, seeds spawned
+Each variant runs ``repeats`` times and the best wall time counts. The same cases (``offset-start``, ``vf-smc``, Monte Carlo over the initial heading, seeds spawned
 from one root) run on every backend; the wall time includes starting the pool or cluster, which is
 what a user waits for. The table also checks that every backend returned the identical DataFrame.
 """
@@ -32,11 +32,16 @@ def main(quick: bool = False) -> str:
                 (f"Dask LocalCluster ({workers} processes)", {"backend": "dask", "workers": workers}),
                 (f"Dask LocalCluster ({workers} threads)", {"backend": "dask", "workers": workers,
                                                              "dask_processes": False})]
+    repeats = 1 if quick else 3  # best of: the machine may be shared, the minimum is the cost
     rows, ref = [], None
     for label, kw in variants:
-        t0 = time.perf_counter()
-        frame = run_campaign(cases, kw.pop("backend", "sequential"), progress=False, **kw)
-        wall = time.perf_counter() - t0
+        backend = kw.pop("backend", "sequential")
+        walls = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            frame = run_campaign(cases, backend, progress=False, **kw)
+            walls.append(time.perf_counter() - t0)
+        wall = min(walls)
         if ref is None:
             ref, base = frame, wall
         identical = frame.equals(ref)
@@ -47,15 +52,18 @@ def main(quick: bool = False) -> str:
             Client(cluster) as client:
         startup = time.perf_counter() - t0
         run_campaign(cases[:workers], "dask", client=client, progress=False)  # workers import once
-        t0 = time.perf_counter()
-        frame = run_campaign(cases, "dask", client=client, progress=False)
-        wall = time.perf_counter() - t0
+        walls = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            frame = run_campaign(cases, "dask", client=client, progress=False)
+            walls.append(time.perf_counter() - t0)
+        wall = min(walls)
     rows.append({"backend": f"Dask LocalCluster ({workers} processes), warm, start-up {startup:.2g} s excluded",
                  "runs": n, "wall time (s)": wall, "per run (ms)": 1e3 * wall / n,
                  "speed-up vs sequential": base / wall, "identical frame": "yes" if frame.equals(ref) else "NO"})
     return pd.DataFrame(rows).to_markdown(index=False, floatfmt=".3g") + (
-        f"\n\n{os.cpu_count()} CPU(s); {duration:g} s scenario per run; wall times include pool/cluster "
-        "start-up except on the last row.")
+        f"\n\n{os.cpu_count()} CPU(s), load average {os.getloadavg()[0]:.2f} at the end; {duration:g} s "
+        f"scenario per run; best of {repeats}; wall times include pool/cluster start-up except on the last row.")
 
 
 if __name__ == "__main__":
