@@ -75,9 +75,18 @@ class AvoidanceSettings:
         hull's half-diagonal (m). Ours: 0.5 m (about one beam).
     slow_speed_ratio : float
         U_d / path speed while an obstacle is near and ahead (the paper's ship slows before
-        obstacles). Ours: 0.6.
+        obstacles). Ours: 0.8 (slower makes the tanker's yaw response slower too: its time
+        scale is L/U).
     awareness_m : float
         An obstacle is "near" when the ship is within its ConfP semi-major axis plus this (m).
+    gate_velocity : str
+        Velocity tested in eq. (21): "desired" (chi_v, default), "actual" (the ship's course
+        over ground, the literal reading) or "either".
+    bound : str
+        With the gate on: "cone-edge" (default) bounds the correction by the turn that leaves the
+        VO cone; "radial" uses the ungated radial bound also with the gate.
+    escape_margin_rad : float
+        Extra turn beyond the cone edge (rad). Ours: 10 deg, for the tanker's heading lag.
     """
 
     enabled: bool = True

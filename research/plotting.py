@@ -21,6 +21,7 @@ def figure(nrows=1, ncols=1, size=(6.4, 3.6), **kw):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     plt.rcParams.update(STYLE)
+    kw.setdefault("layout", "constrained")
     return plt.subplots(nrows, ncols, figsize=size, **kw)
 
 
