@@ -55,7 +55,7 @@ def test_controller_contract(plant_name, controller_name):
     # determinism: bit-identical
     assert np.array_equal(a.states, b.states) and np.array_equal(a.commands, b.commands)
     for key in a.info:
-        if key in ("solve_time_s",):
+        if key.endswith("_time_s"):  # wall-clock measurements (solve_time_s, step_time_s, ...)
             continue
         assert np.array_equal(a.info[key], b.info[key], equal_nan=True), key
     # limits
