@@ -93,6 +93,12 @@ def simulate(scenario: Scenario, controller, plant=None, *, seed: int | None = 0
             last = k
             break
         d, nc = command
+        if not (math.isfinite(d) and math.isfinite(nc)):
+            status, success = "controller-error", False
+            message = (f"controller {getattr(controller, 'name', '?')} returned a non-finite command "
+                       f"({d!r}, {nc!r}) at t={t:.2f} s")
+            last = k
+            break
         ubuf[0] = lo0 if d < lo0 else hi0 if d > hi0 else d
         ubuf[1] = lo1 if nc < lo1 else hi1 if nc > hi1 else nc
         commands[k] = ubuf

@@ -1,0 +1,80 @@
+"""Simulator mechanics: zero-order hold, time-major arrays, events, failure reporting."""
+import math
+
+import numpy as np
+import pytest
+
+from research.registry import make_plant
+from research.simulator import simulate
+from tests.helpers import straight_scenario
+
+
+class Constant:
+    """Open-loop controller holding a fixed command."""
+
+    name = "constant"
+
+    def __init__(self, delta=0.1, bad_at=None, raise_at=None):
+        self.delta, self.bad_at, self.raise_at = delta, bad_at, raise_at
+
+    def reset(self, scenario, plant, seed=None):
+        self.n = plant.propeller_for_speed(scenario.path.speed_mps)
+        self.calls = 0
+
+    def __call__(self, t, obs):
+        self.calls += 1
+        if self.raise_at is not None and t >= self.raise_at:
+            raise RuntimeError("boom")
+        if self.bad_at is not None and t >= self.bad_at:
+            return (float("nan"), self.n), {"k": float(self.calls)}
+        return (self.delta, self.n), {"k": float(self.calls)}
+
+
+def test_zero_order_hold_matches_the_plant_step():
+    sc = straight_scenario("nomoto", offset_m=0.0, duration_s=3.0)
+    res = simulate(sc, Constant(0.2))
+    plant = make_plant("nomoto")
+    step = plant.step_function(sc.simulation.control_period_s, sc.simulation.substeps)
+    x = res.states[0]
+    for k in range(res.n - 1):
+        x = np.asarray(step(x, res.commands[k])).ravel()
+        assert np.array_equal(x, res.states[k + 1])
+    assert res.time.shape == (31,) and res.time[-1] == pytest.approx(3.0)
+    assert res.info["k"][0] == 1.0 and res.info["k"][-1] == res.info["k"][-2]
+
+
+def test_commands_are_saturated_before_the_plant():
+    res = simulate(straight_scenario("tanker-model", duration_s=2.0), Constant(5.0))
+    assert np.all(res.series("delta_c") == pytest.approx(math.radians(35.0)))
+
+
+def test_nan_command_is_reported_as_numerical_failure_not_plotted(tmp_path):
+    res = simulate(straight_scenario("tanker-model", duration_s=5.0), Constant(0.1, bad_at=2.0))
+    assert not res.success and res.status == "controller-error" and "non-finite" in res.message
+    assert "t=2" in res.message
+    assert np.all(np.isfinite(res.states))  # cut before the first bad row
+    with pytest.raises(ValueError, match="failed run"):
+        res.plot(tmp_path / "x")
+
+
+def test_controller_exception_is_reported():
+    res = simulate(straight_scenario("nomoto", duration_s=5.0), Constant(0.1, raise_at=1.0))
+    assert not res.success and res.status == "controller-error"
+    assert "RuntimeError: boom" in res.message and res.time[-1] == pytest.approx(1.0)
+
+
+def test_arrival_and_collision_events():
+    arrive = simulate(straight_scenario("nomoto", offset_m=0.0, duration_s=100.0, length_m=10.0), Constant(0.0))
+    assert arrive.arrived and arrive.time[-1] < 25.0
+    obstacle = {"shape": "circle", "center_m": [8.0, 0.0], "radius_m": 0.5}
+    hit = simulate(straight_scenario("nomoto", offset_m=0.0, duration_s=60.0, obstacles=[obstacle]), Constant(0.0))
+    assert hit.collided and hit.success
+    assert hit.clearance_m[-1, 0] <= 0.0 < hit.clearance_m[-2, 0]  # stopped at first contact
+
+
+def test_same_seed_same_result():
+    from research.registry import make_controller
+    sc = straight_scenario("tanker-model", offset_m=3.0, duration_s=20.0)
+    a, b = simulate(sc, make_controller("vf-smc"), seed=7), simulate(sc, make_controller("vf-smc"), seed=7)
+    assert np.array_equal(a.states, b.states)
+    assert a.metadata["seed"] == 7 and a.metadata["versions"]["casadi"]
