@@ -4,4 +4,5 @@ BENCHMARKS: tuple[str, ...] = (
     "benchmarks.bench_simulation",
     "benchmarks.bench_campaign",
     "benchmarks.bench_identification",
+    "benchmarks.bench_mpc",
 )

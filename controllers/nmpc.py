@@ -118,29 +118,36 @@ def build_nlp(model: NomotoParams, horizon: int, dt_s: float, n_obs: int, weight
             "nw": nw, "F": F}
 
 
-def make_solver(name: str, nlp: dict, equality: list, max_iter: int, warm: bool):
-    """CasADi nlpsol for ``name`` with quiet, warm-start friendly options."""
+def make_solver(name: str, nlp: dict, equality: list, max_iter: int, warm: bool, tol: float = 1e-6,
+                warm_mu_init: float = 1e-3, jit: bool = False):
+    """CasADi nlpsol for ``name`` with quiet, warm-start friendly options.
+
+    ``tol``: convergence tolerance; ``warm_mu_init``: initial barrier parameter of the
+    interior-point solvers when warm started (a small one keeps a good guess good); ``jit``:
+    compile the NLP functions to C with the system compiler (about 15 s per solver, -O1).
+    """
+    jit_opts = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}} if jit else {}
     if name == "ipopt":
-        opts = {"ipopt": {"print_level": 0, "sb": "yes", "max_iter": max_iter, "tol": 1e-6,
+        opts = {"ipopt": {"print_level": 0, "sb": "yes", "max_iter": max_iter, "tol": tol,
                           "acceptable_tol": 1e-4, "acceptable_iter": 5},
                 "print_time": False, "error_on_fail": False}
         if warm:
             opts["ipopt"].update({"warm_start_init_point": "yes", "warm_start_bound_push": 1e-6,
                                   "warm_start_mult_bound_push": 1e-6, "warm_start_slack_bound_push": 1e-6,
-                                  "mu_init": 1e-3})
-        return ca.nlpsol("nmpc", "ipopt", nlp, opts)
+                                  "mu_init": warm_mu_init})
+        return ca.nlpsol("nmpc", "ipopt", nlp, {**opts, **jit_opts})
     if name == "fatrop":
         opts = {"structure_detection": "auto", "equality": equality, "print_time": False,
-                "error_on_fail": False, "fatrop": {"print_level": 0, "max_iter": max_iter, "tol": 1e-6}}
+                "error_on_fail": False, "fatrop": {"print_level": 0, "max_iter": max_iter, "tol": tol}}
         if warm:
-            opts["fatrop"].update({"mu_init": 1e-3, "bound_push": 1e-4})
-        return ca.nlpsol("nmpc", "fatrop", nlp, opts)
+            opts["fatrop"].update({"mu_init": warm_mu_init, "bound_push": 1e-4})
+        return ca.nlpsol("nmpc", "fatrop", nlp, {**opts, **jit_opts})
     if name == "sqpmethod":
         opts = {"qpsol": "qrqp", "print_header": False, "print_iteration": False, "print_status": False,
                 "print_time": False, "error_on_fail": False, "max_iter": max_iter,
                 "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False},
-                "convexify_strategy": "regularize", "tol_pr": 1e-6, "tol_du": 1e-6}
-        return ca.nlpsol("nmpc", "sqpmethod", nlp, opts)
+                "convexify_strategy": "regularize", "tol_pr": tol, "tol_du": tol}
+        return ca.nlpsol("nmpc", "sqpmethod", nlp, {**opts, **jit_opts})
     raise ValueError(f"solver {name!r} unknown; allowed: {', '.join(SOLVERS)}")
 
 
@@ -166,6 +173,10 @@ class NMPC:
         rho of the L1 exact penalty on the keep-out slacks.
     max_iter : int
         Iteration limit per solve; reaching it counts as a failure.
+    tol, warm_mu_init : float
+        Solver tolerance and the initial barrier parameter of warm-started solves.
+    jit : bool
+        Compile the NLP functions to C (faster per step, ~15 s to build; off by default).
     warm_start : bool
         Use the shifted previous solution (False: cold start from a roll-out, every step).
     model : NomotoParams
@@ -178,12 +189,17 @@ class NMPC:
                  q_course: float = 16.0, r_rudder: float = 0.1, r_rudder_rate: float = 0.5,
                  terminal_factor: float = 5.0, margin_m: float = 0.5, slack_penalty: float = 1000.0,
                  max_iter: int = 100, warm_start: bool = True, model: NomotoParams | dict = PAPER_NOMOTO,
-                 bias_gain: float = 0.3, sway_filter_s: float = 0.0, switch_radius_m: float = 0.0):
+                 bias_gain: float = 0.3, sway_filter_s: float = 0.0, switch_radius_m: float = 0.0,
+                 tol: float = 1e-4, warm_mu_init: float = 1e-4, jit: bool = False):
         if isinstance(model, dict):
             model = NomotoParams(**model)
         if not (math.isfinite(sway_filter_s) and sway_filter_s >= 0.0):
             raise ValueError(f"sway_filter_s must be finite and >= 0, got {sway_filter_s!r}")
         self.sway_filter_s = sway_filter_s
+        for key, v in (("tol", tol), ("warm_mu_init", warm_mu_init)):
+            if not (math.isfinite(v) and 0.0 < v < 1.0):
+                raise ValueError(f"{key} must be in (0, 1), got {v!r}")
+        self.tol, self.warm_mu_init, self.jit = tol, warm_mu_init, bool(jit)
         if solver not in SOLVERS:
             raise ValueError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
         if not (isinstance(horizon, int) and 2 <= horizon <= 400):
@@ -205,6 +221,7 @@ class NMPC:
                        "q_course": q_course, "r_rudder": r_rudder, "r_rudder_rate": r_rudder_rate,
                        "terminal_factor": terminal_factor, "margin_m": margin_m,
                        "slack_penalty": slack_penalty, "max_iter": max_iter, "warm_start": warm_start,
+                       "tol": tol, "warm_mu_init": warm_mu_init, "jit": bool(jit),
                        "bias_gain": bias_gain, "sway_filter_s": sway_filter_s, "control_model": "nomoto+kinematics",
                        "model": {"T_s": model.T_s, "K_per_s": model.K_per_s,
                                  "n3_s2_per_rad2": model.n3_s2_per_rad2, "n1": model.n1}}
@@ -223,10 +240,12 @@ class NMPC:
             built = build_nlp(self.model, self.horizon, self.dt_s, n_obs, self.weights, self.rudder_max,
                               self.rate_max, self.slack_penalty)
             built["solver"] = make_solver(self.solver_name, built["nlp"], built["equality"], self.max_iter,
-                                          self.warm_start)
-            # first step (and after a failure) starts cold: warm-start options need a good guess
-            built["cold"] = (make_solver(self.solver_name, built["nlp"], built["equality"], self.max_iter, False)
-                             if self.warm_start else built["solver"])
+                                          self.warm_start, self.tol, self.warm_mu_init, self.jit)
+            # IPOPT's warm-start options need multipliers: its first step starts cold (fatrop's
+            # small mu_init converges from the roll-out guess, so one fatrop solver does both)
+            built["cold"] = (make_solver(self.solver_name, built["nlp"], built["equality"], self.max_iter, False,
+                                         self.tol, jit=self.jit)
+                             if self.warm_start and self.solver_name == "ipopt" else built["solver"])
             built["ng"] = int(built["nlp"]["g"].shape[0])
             built["nx"] = int(built["nlp"]["x"].shape[0])
             self._cache[key] = built

@@ -1,0 +1,222 @@
+"""Per-step NMPC solve time, horizon 40, on the paper scenarios: ours vs cold IPOPT vs do-mpc.
+
+In one run, for each distinct paper scenario (``paper-b``/``-d`` only differ from ``-a``/``-c`` in
+the VO gate, which no MPC uses):
+
+1. the closed loop with ``nmpc`` (N = 40, dt = 0.5 s, fatrop, warm start): per-step solve time
+   of every step of the window; every step's NLP parameter vector is recorded;
+2. the same closed loop with warm-started IPOPT (``solver="ipopt"``);
+3. **cold IPOPT** on the *same* NLPs: the recorded parameter vectors, solved from the cold
+   roll-out guess with default IPOPT options (a fresh solve each step);
+4. **do-mpc** (benchmark-only dependency) set up for the same model (the discrete RK4 map of
+   :func:`controllers.nmpc.build_nlp`), horizon, cost, rudder bound, rudder-rate limit (as a
+   nonlinear constraint on the augmented previous-rudder state) and soft keep-out ellipses (its
+   ``soft_constraint`` slacks, linear penalty 1000), the per-stage path reference and the model
+   parameters as time-varying parameters; ``make_step`` on the same recorded states, in order,
+   so that do-mpc warm starts itself from its previous solution as a user would;
+5. the LTV-MPC closed loop (its own trajectory; cvxpy + OSQP);
+6. (full mode, first scenario) ours with the NLP functions JIT-compiled to C (``jit=True``), and
+   CasADi's ``sqpmethod`` (qrqp) for 2 s, which fails on this problem (reported, not hidden).
+
+Times are wall-clock per step: ``solver call`` for ours (``info['solve_time_s']``), the solver
+call for cold IPOPT, ``make_step`` for do-mpc (what a do-mpc user pays per step). The control
+period is 0.1 s: targets are median < 1 ms (1 %) and p95 < 5 ms (5 %), and >= 5x faster than
+cold IPOPT and do-mpc.
+"""
+from __future__ import annotations
+
+import math
+import time
+import warnings
+
+import numpy as np
+
+SCENARIOS = ("paper-a", "paper-c", "paper-multi-round", "paper-multi-rect", "pool-test")
+
+
+class Recorder:
+    """Wraps an NMPC and keeps a copy of each step's NLP parameter vector."""
+
+    def __init__(self, ctrl):
+        self.ctrl, self.name, self.params = ctrl, ctrl.name, []
+
+    def reset(self, scenario, plant, seed=None):
+        self.ctrl.reset(scenario, plant, seed)
+        self.params = []
+
+    def describe(self):
+        return self.ctrl.describe()
+
+    def __call__(self, t, obs):
+        out = self.ctrl(t, obs)
+        self.params.append(self.ctrl.last_p_.copy())
+        return out
+
+
+def stats_ms(seconds) -> tuple[float, float, float]:
+    ms = np.asarray(seconds, float) * 1e3
+    ms = ms[np.isfinite(ms)]
+    return float(np.median(ms)), float(np.percentile(ms, 95)), float(np.max(ms))
+
+
+def cold_ipopt_times(ctrl, params) -> tuple[list[float], int]:
+    """Solve each recorded NLP afresh with default IPOPT from the roll-out guess."""
+    from controllers.nmpc import NZ, make_solver
+    b = ctrl.built_
+    solver = make_solver("ipopt", b["nlp"], b["equality"], 3000, warm=False)
+    times, fails = [], 0
+    for p in params:
+        w0, _ = ctrl.cold_guess(p[:NZ], p[NZ:NZ + 5])
+        t0 = time.perf_counter()
+        solver(x0=w0, p=p, lbx=ctrl.lbx, ubx=ctrl.ubx, lbg=ctrl.lbg, ubg=ctrl.ubg)
+        times.append(time.perf_counter() - t0)
+        fails += not solver.stats()["success"]
+    return times, fails
+
+
+def build_do_mpc(ctrl, scenario, p0):
+    """do-mpc MPC for the same model, horizon, cost and constraints as ``ctrl`` (an NMPC)."""
+    import casadi as ca
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        import do_mpc
+    from controllers.nmpc import NZ
+    N, dt = ctrl.horizon, ctrl.dt_s
+    qy, qchi, rd, rdd, tf = ctrl.weights
+    model = do_mpc.model.Model("discrete", "SX")
+    z = model.set_variable("_x", "z", (NZ, 1))
+    d = model.set_variable("_u", "delta")
+    path = model.set_variable("_tvp", "path", (4, 1))
+    pm = model.set_variable("_tvp", "pm", (5, 1))
+    model.set_rhs("z", ctrl.built_["F"](z, d, pm))
+    model.setup()
+
+    def track(zz):
+        px, py, cg, sg = path[0], path[1], path[2], path[3]
+        ye = -(zz[0] - px) * sg + (zz[1] - py) * cg
+        gx = pm[0] * ca.cos(zz[2]) - pm[1] * ca.sin(zz[2]) + pm[2]
+        gy = pm[0] * ca.sin(zz[2]) + pm[1] * ca.cos(zz[2]) + pm[3]
+        return qy * ye ** 2 + qchi * 2.0 * (1.0 - (gx * cg + gy * sg) / ca.sqrt(gx ** 2 + gy ** 2 + 1e-6))
+
+    mpc = do_mpc.controller.MPC(model)
+    mpc.settings.n_horizon = N
+    mpc.settings.t_step = dt
+    mpc.settings.n_robust = 0
+    mpc.settings.store_full_solution = False
+    mpc.settings.nlpsol_opts = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": 0}
+    lterm = track(z) + rd * (d / ctrl.rudder_max) ** 2 + rdd * ((d - z[4]) / (ctrl.rate_max * dt)) ** 2
+    mpc.set_objective(lterm=lterm, mterm=tf * track(z))
+    mpc.bounds["lower", "_u", "delta"] = -ctrl.rudder_max
+    mpc.bounds["upper", "_u", "delta"] = ctrl.rudder_max
+    step = ctrl.rate_max * dt  # do-mpc has one bound for every stage (ours: rate * h on the first)
+    mpc.set_nl_cons("rate_up", d - z[4], ub=step)
+    mpc.set_nl_cons("rate_dn", z[4] - d, ub=step)
+    obs = ctrl.obs_par.reshape(5, -1, order="F")
+    for j in range(len(scenario.obstacles)):
+        dx, dy = z[0] - obs[0, j], z[1] - obs[1, j]
+        q = obs[2, j] * dx * dx + 2 * obs[3, j] * dx * dy + obs[4, j] * dy * dy
+        mpc.set_nl_cons(f"keep_out_{j}", 1.0 - ca.sqrt(q + 1e-9), ub=0.0, soft_constraint=True,
+                        penalty_term_cons=int(ctrl.slack_penalty))
+    template = mpc.get_tvp_template()
+    current = {"p": p0}  # the NLP parameter vector of the step being solved
+
+    def tvp_fun(t_now):
+        p = current["p"]
+        pm_now = p[NZ:NZ + 5]
+        stage = p[NZ + 5:NZ + 5 + 4 * (N + 1)].reshape(4, N + 1, order="F")
+        for k in range(N + 1):
+            template["_tvp", k, "path"] = stage[:, k]
+            template["_tvp", k, "pm"] = pm_now
+        return template
+
+    mpc.set_tvp_fun(tvp_fun)
+    mpc.setup()
+    return mpc, current
+
+
+def do_mpc_times(ctrl, scenario, params) -> tuple[list[float], int, float]:
+    """make_step on the recorded states in order; (times, failures, setup time s)."""
+    from controllers.nmpc import NZ
+    t0 = time.perf_counter()
+    mpc, current = build_do_mpc(ctrl, scenario, params[0])
+    setup_s = time.perf_counter() - t0
+    mpc.x0 = params[0][:NZ]
+    mpc.set_initial_guess()
+    times, fails = [], 0
+    for p in params:
+        current["p"] = p
+        t0 = time.perf_counter()
+        mpc.make_step(p[:NZ].reshape(-1, 1))
+        times.append(time.perf_counter() - t0)
+        fails += not mpc.solver_stats["success"]
+    return times, fails, setup_s
+
+
+def main(quick: bool = False) -> str:
+    from controllers.ltv_mpc import LTVMPC
+    from controllers.nmpc import NMPC
+    from research.registry import make_plant
+    from research.scenario import builtin_scenarios, load_scenario
+    from research.simulator import simulate
+    names = [n for n in (SCENARIOS[:1] if quick else SCENARIOS) if n in builtin_scenarios()]
+    window_s = 5.0 if quick else 30.0
+    h = 0.1
+    rows = ["| scenario | solver | steps | median (ms) | p95 (ms) | max (ms) | failures | median vs ours |",
+            "|---|---|---|---|---|---|---|---|"]
+    ratios = {"cold IPOPT": [], "do-mpc make_step": [], "IPOPT warm (ours)": [], "fatrop warm + jit (ours)": []}
+    ours_all = []
+    for name in names:
+        sc = load_scenario(name)
+        h = sc.simulation.control_period_s
+        plant = make_plant(sc.plant)
+        rec = Recorder(NMPC())
+        res = simulate(sc, rec, plant, duration_s=window_s)
+        ours = stats_ms(res.info["solve_time_s"][:-1])
+        ours_all.extend(res.info["solve_time_s"][:-1])
+        n = len(rec.params)
+        fails = int(np.nansum(res.info["solve_failed"][:-1]))
+        rows.append(f"| {name} | **ours: fatrop, warm** | {n} | {ours[0]:.2f} | {ours[1]:.2f} | {ours[2]:.2f} | {fails} | 1.0x |")
+        warm = simulate(sc, NMPC(solver="ipopt"), plant, duration_s=window_s)
+        others = [("IPOPT warm (ours)", warm.info["solve_time_s"][:-1], int(np.nansum(warm.info["solve_failed"][:-1])))]
+        if name == names[0] and not quick:  # compiled NLP functions: ~15 s to build, once
+            jit = simulate(sc, NMPC(jit=True), plant, duration_s=window_s)
+            others.append(("fatrop warm + jit (ours)", jit.info["solve_time_s"][:-1],
+                           int(np.nansum(jit.info["solve_failed"][:-1]))))
+        t_cold, f_cold = cold_ipopt_times(rec.ctrl, rec.params)
+        others.append(("cold IPOPT", t_cold, f_cold))
+        try:
+            t_do, f_do, setup_s = do_mpc_times(rec.ctrl, sc, rec.params)
+            others.append(("do-mpc make_step", t_do, f_do))
+        except ImportError:
+            rows.append(f"| {name} | do-mpc | - | not installed (`pip install do-mpc`) | | | | |")
+        for label, times, f in others:
+            s = stats_ms(times)
+            ratios[label].append(s[0] / ours[0])
+            rows.append(f"| {name} | {label} | {len(times)} | {s[0]:.2f} | {s[1]:.2f} | {s[2]:.2f} | {f} | {s[0] / ours[0]:.1f}x |")
+        ltv = simulate(sc, LTVMPC(), plant, duration_s=window_s)
+        s = stats_ms(ltv.info["solve_time_s"][:-1])
+        st = stats_ms(ltv.info["step_time_s"][:-1])
+        rows.append(f"| {name} | LTV-MPC (cvxpy+OSQP, own loop) | {ltv.n - 1} | {s[0]:.2f} | {s[1]:.2f} | {s[2]:.2f} | "
+                    f"{int(np.nansum(ltv.info['solve_failed'][:-1]))} | step incl. linearisation: {st[0]:.2f} ms median |")
+    sqp = simulate(load_scenario(names[0]), NMPC(solver="sqpmethod"), duration_s=2.0)
+    s = stats_ms(sqp.info["solve_time_s"][:-1])
+    rows.append(f"| {names[0]} | sqpmethod + qrqp (2 s) | {sqp.n - 1} | {s[0]:.2f} | {s[1]:.2f} | {s[2]:.2f} | "
+                f"{int(np.nansum(sqp.info['solve_failed'][:-1]))} | |")
+    med, p95, mx = stats_ms(ours_all)
+    period_ms = h * 1e3
+    verdict = lambda ok: "met" if ok else "MISSED"  # noqa: E731
+    rc = float(np.median(ratios["cold IPOPT"])) if ratios["cold IPOPT"] else math.nan
+    rd = float(np.median(ratios["do-mpc make_step"])) if ratios["do-mpc make_step"] else math.nan
+    rows += ["", f"All scenarios, ours (fatrop, warm, N = 40): median {med:.2f} ms, p95 {p95:.2f} ms, max {mx:.2f} ms "
+             f"per step = {100 * med / period_ms:.1f} % / {100 * p95 / period_ms:.1f} % of the {period_ms:.0f} ms period.",
+             f"Targets: median < 1 % of the period: {verdict(med < 0.01 * period_ms)}; p95 < 5 %: "
+             f"{verdict(p95 < 0.05 * period_ms)}; >= 5x faster than cold IPOPT ({rc:.1f}x): {verdict(rc >= 5)}; "
+             f">= 5x faster than do-mpc ({rd:.1f}x): {verdict(rd >= 5)}.",
+             f"Window: first {window_s:g} s of each scenario (the obstacle passage starts within it); "
+             "cold IPOPT and do-mpc solve the NLPs recorded along our closed loop."]
+    return "\n".join(rows)
+
+
+if __name__ == "__main__":
+    import sys
+    print(main(quick="--quick" in sys.argv))
