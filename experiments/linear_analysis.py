@@ -27,7 +27,7 @@ def run(out_dir: Path, quick: bool = False) -> list[Path]:
     paths: list[Path] = []
     sections = []
     for name in PLANTS[:1] if quick else PLANTS:
-        report = analyze(name, "vf-smc", simulate_guidance=not quick)
+        report = analyze(name, "vf-smc", simulate=not quick)
         sections.append(to_markdown(report))
         paths += write_plots(report, out)
     scales = np.linspace(0.5, 1.5, 2 if quick else 9)

@@ -15,10 +15,9 @@ from research.analysis.guidance import (cascade, fitted_decay_rate, kinematic_ra
 from research.analysis.heading_loop import (closed_loop_poles, gain_margins, heading_loop, linear_smc_gains,
                                             margins)
 from research.analysis.linearise import linearise, nomoto_from_transfer_function, operating_point
+from research.analysis.zigzag_fit import zigzag_fit
 from research.cli import main
 from research.registry import make_plant
-from research.scenario import parse_scenario
-from research.simulator import simulate
 
 
 @pytest.fixture(scope="module")
@@ -173,47 +172,23 @@ def test_tanker_trim_is_an_equilibrium(tanker_lin):
     assert np.allclose(again.x, op.x)
 
 
-class _Zigzag:
-    """Open-loop zigzag about the trim rudder (amplitude = heading switch level)."""
-
-    name = "zigzag"
-
-    def __init__(self, amp_rad, trim_rad, n_rps):
-        self.amp, self.trim, self.n = amp_rad, trim_rad, n_rps
-
-    def reset(self, scenario, plant, seed=None):
-        self.sign = 1.0
-
-    def __call__(self, t, obs):
-        if self.sign * obs.psi > self.amp:
-            self.sign = -self.sign
-        return (self.trim + self.sign * self.amp, self.n), {}
-
-
 def test_tanker_linear_nomoto_consistent_with_least_squares(tanker_lin):
-    sc = parse_scenario({"name": "zigzag", "duration_s": 150.0, "ship": {"model": "tanker-model"},
-                         "initial": {"position_m": [0.0, 0.0], "heading_deg": 0.0, "speed_mps": 0.5},
-                         "path": {"waypoints_m": [[0.0, 0.0], [500.0, 0.0]], "speed_mps": 0.5}})
-    op = tanker_lin.op
-    res = simulate(sc, _Zigzag(math.radians(0.5), op.rudder_trim_rad, op.propeller_rps))
-    t, r = res.time, res.series("r")
-    d = res.series("delta") - op.rudder_trim_rad
-    rd, dd = np.gradient(r, t), np.gradient(d, t)
-    rdd = np.gradient(rd, t)
-    keep = slice(5, -5)
-    # second order: r'' + a1 r' + a0 r = b1 d' + b0 d + c
-    X = np.column_stack([-rd, -r, dd, d, np.ones_like(r)])[keep]
-    (a1, a0, b1, b0, _), *_ = np.linalg.lstsq(X, rdd[keep], rcond=None)
-    first, second = nomoto_from_transfer_function(ct.tf([b1, b0], [1.0, a1, a0]))
+    fit = zigzag_fit("tanker-model", 0.5, math.radians(0.5), 150.0)
+    assert fit.max_rate_rad_s < 0.01  # small-signal record
     lin1, lin2 = tanker_lin.nomoto1, tanker_lin.nomoto2
     assert lin1.K_per_s < 0 and lin1.T_s < 0  # course unstable
+    first, second = fit.first, fit.second
     assert np.sign(first.K_per_s) == np.sign(lin1.K_per_s) and np.sign(first.T_s) == np.sign(lin1.T_s)
     assert 0.5 < first.K_per_s / lin1.K_per_s < 2.0 and 0.5 < first.T_s / lin1.T_s < 2.0
     assert second.T2_s == pytest.approx(lin2.T2_s, rel=0.3) and second.T3_s == pytest.approx(lin2.T3_s, rel=0.3)
     # a first-order fit of the same record: its rudder effectiveness K/T agrees
-    Y = np.column_stack([r, d, np.ones_like(r)])[keep]
-    (a, b, _), *_ = np.linalg.lstsq(Y, rd[keep], rcond=None)
-    assert b == pytest.approx(lin1.K_per_s / lin1.T_s, rel=0.25)
+    assert fit.rudder_effectiveness_direct == pytest.approx(lin1.K_per_s / lin1.T_s, rel=0.25)
+
+
+def test_least_squares_recovers_the_nomoto_plant(nomoto_lin):
+    fit = zigzag_fit("nomoto", 0.5, math.radians(0.5), 150.0)
+    assert fit.first_direct.K_per_s == pytest.approx(nomoto_lin.nomoto1.K_per_s, rel=0.02)
+    assert fit.first_direct.T_s == pytest.approx(nomoto_lin.nomoto1.T_s, rel=0.02)
 
 
 # --- guidance ---------------------------------------------------------------------------------------
@@ -258,9 +233,10 @@ def test_analyze_json_cli(tmp_path, capsys):
 
 
 def test_analyze_markdown_and_bad_input(tmp_path, capsys):
-    assert main(["analyze", "--no-simulation", "--out", str(tmp_path)]) == 0
+    assert main(["analyze", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert out.startswith("# Linear analysis") and "course-unstable" in out and "delay margin" in out
+    assert "LS fit of a 0.5 deg zigzag" in out and "| LOS |" in out
     assert main(["analyze", "--plant", "nope", "--out", str(tmp_path / "x")]) == 2
     err = capsys.readouterr().err
     assert "--plant" in err and "tanker-model" in err

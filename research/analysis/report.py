@@ -44,11 +44,16 @@ class AnalysisReport:
     guidance: list = field(default_factory=list)
     guidance_cascade_rate: float = math.nan
     guidance_kinematic_rate: float = math.nan
+    zigzag: object = None
 
 
 def analyze(plant_name: str = "tanker-model", controller_name: str = "vf-smc", speed_mps: float = 0.5,
-            control_period_s: float = 0.1, simulate_guidance: bool = True) -> AnalysisReport:
-    """Linear analysis of ``controller_name`` on ``plant_name`` at ``speed_mps`` (m/s)."""
+            control_period_s: float = 0.1, simulate: bool = True) -> AnalysisReport:
+    """Linear analysis of ``controller_name`` on ``plant_name`` at ``speed_mps`` (m/s).
+
+    With ``simulate`` the nonlinear checks run too: the guidance decay rate from a 0.2 m offset
+    and the least-squares Nomoto fit of a 0.5 deg zigzag (:mod:`research.analysis.zigzag_fit`).
+    """
     from research.analysis.guidance import cascade, guidance_checks, kinematic_rate, predicted_rate
     from research.analysis.heading_loop import closed_loop_poles, heading_loop, margins, rate_limit_describing_function
     from research.analysis.linearise import linearise
@@ -78,8 +83,11 @@ def analyze(plant_name: str = "tanker-model", controller_name: str = "vf-smc", s
     if delta_m is not None:
         report.guidance_kinematic_rate = kinematic_rate(speed_mps, delta_m)
         report.guidance_cascade_rate = predicted_rate(cascade(lin, smc, delta_m, speed_mps, control_period_s))
-        if simulate_guidance:
+        if simulate:
             report.guidance = guidance_checks(plant, smc, deltas_m=(delta_m, 10.0 * delta_m))
+    if simulate:
+        from research.analysis.zigzag_fit import zigzag_fit
+        report.zigzag = zigzag_fit(plant_name, speed_mps)
     return report
 
 
@@ -109,6 +117,11 @@ def to_json(r: AnalysisReport) -> dict:
         "guidance_delta_m": r.delta_m,
         "guidance_rate_kinematic_per_s": _num(r.guidance_kinematic_rate),
         "guidance_rate_cascade_per_s": _num(r.guidance_cascade_rate),
+        "zigzag_fit": None if r.zigzag is None else {
+            "K_per_s": r.zigzag.first.K_per_s, "T_s": r.zigzag.first.T_s, "T1_s": r.zigzag.second.T1_s,
+            "T2_s": r.zigzag.second.T2_s, "T3_s": r.zigzag.second.T3_s,
+            "first_order_direct_K_per_s": r.zigzag.first_direct.K_per_s,
+            "first_order_direct_T_s": r.zigzag.first_direct.T_s},
         "guidance_checks": [{"law": g.law, "delta_m": g.delta_m, "kinematic_rate_per_s": g.kinematic_rate,
                              "cascade_rate_per_s": g.cascade_rate, "simulated_rate_per_s": g.simulated_rate}
                             for g in r.guidance],
@@ -116,8 +129,11 @@ def to_json(r: AnalysisReport) -> dict:
 
 
 def _fmt(x, spec=".3g", unit=""):
-    if x is None or (isinstance(x, float) and not math.isfinite(x)):
-        return "none" if x is not None and x > 0 else ("none" if x is None else "-inf")
+    """A number with its unit; +inf reads "infinite", -inf "none" (no lower limit), NaN "n/a"."""
+    if x is None or math.isnan(x):
+        return "n/a"
+    if math.isinf(x):
+        return "infinite" if x > 0 else "none"
     return f"{x:{spec}}{unit}"
 
 
@@ -132,9 +148,17 @@ def to_markdown(r: AnalysisReport) -> str:
              f"Steering states {', '.join(lin.states)}; largest neglected coupling {lin.neglected_coupling:.2e}.", "",
              "## Plant: Nomoto approximations of delta -> r", "",
              "| form | K (1/s) | T (s) | T1 (s) | T2 (s) | T3 (s) |", "|---|---|---|---|---|---|",
-             f"| first order | {lin.nomoto1.K_per_s:.4g} | {lin.nomoto1.T_s:.4g} | | | |",
-             f"| second order | {lin.nomoto2.K_per_s:.4g} | | {lin.nomoto2.T1_s:.4g} | {lin.nomoto2.T2_s:.4g} | "
+             f"| linear, first order | {lin.nomoto1.K_per_s:.4g} | {lin.nomoto1.T_s:.4g} | | | |",
+             f"| linear, second order | {lin.nomoto2.K_per_s:.4g} | | {lin.nomoto2.T1_s:.4g} | {lin.nomoto2.T2_s:.4g} | "
              f"{lin.nomoto2.T3_s:.4g} |", ""]
+    if r.zigzag is not None:
+        z = r.zigzag
+        lines.pop()  # same table
+        lines += [f"| LS fit of a 0.5 deg zigzag (2nd-order ODE) | {z.first.K_per_s:.4g} | {z.first.T_s:.4g} | "
+                  f"{z.second.T1_s:.4g} | {z.second.T2_s:.4g} | {z.second.T3_s:.4g} |",
+                  f"| LS fit, first-order ODE | {z.first_direct.K_per_s:.4g} | {z.first_direct.T_s:.4g} | | | |", "",
+                  f"Zigzag: nonlinear plant, |r| <= {z.max_rate_rad_s:.2g} rad/s; rudder effectiveness K/T: "
+                  f"linear {lin.nomoto1.K_per_s / lin.nomoto1.T_s:.4g}, fitted {z.rudder_effectiveness_direct:.4g} 1/s^2.", ""]
     if lin.nomoto1.T_s < 0:
         lines += [f"T < 0: course-unstable hull (pole at {-1.0 / lin.nomoto2.T1_s:+.4f} 1/s); "
                   f"as eq. (7) with n1 = -1: K' = {-lin.nomoto1.K_per_s:.4g} 1/s, T' = {-lin.nomoto1.T_s:.4g} s.", ""]

@@ -18,7 +18,7 @@ def register(sub) -> None:
     p.add_argument("--out", default="out", help="folder for the plots (default ./out)")
     p.add_argument("--json", action="store_true", help="print exactly one JSON object")
     p.add_argument("--no-simulation", action="store_true",
-                   help="skip the nonlinear guidance-rate check (linear results only)")
+                   help="skip the nonlinear checks (guidance rate, zigzag fit): linear results only")
     p.set_defaults(func=run)
 
 
@@ -27,7 +27,7 @@ def run(args) -> int:
     from research.result import jsonable
     if not (math.isfinite(args.speed) and 0.0 < args.speed <= 5.0):
         raise ValueError(f"--speed: expected a speed in (0, 5] m/s, got {args.speed!r}")
-    report = analyze(args.plant, args.controller, args.speed, simulate_guidance=not args.no_simulation)
+    report = analyze(args.plant, args.controller, args.speed, simulate=not args.no_simulation)
     paths = write_plots(report, args.out)
     if args.json:
         data = to_json(report)
