@@ -156,6 +156,22 @@ def test_nomoto_plant_linearises_to_its_parameters(nomoto_lin):
     assert np.any(np.isclose(np.linalg.eigvals(nomoto_lin.ss.A), -10.0))
 
 
+@pytest.mark.parametrize("plant_name", ["nomoto", "tanker-model"])
+def test_jacobians_match_finite_differences(plant_name):
+    plant = make_plant(plant_name)
+    op = operating_point(plant, 0.5)
+    a, b = plant.jacobians(op.x, op.u)
+    eps = 1e-6
+    for j in range(plant.nx):
+        dx = np.zeros(plant.nx)
+        dx[j] = eps
+        fd = (plant.derivatives(0, op.x + dx, op.u) - plant.derivatives(0, op.x - dx, op.u)) / (2 * eps)
+        assert np.allclose(a[:, j], fd, rtol=1e-5, atol=1e-8)
+    du = np.array([eps, 0.0])
+    fd = (plant.derivatives(0, op.x, op.u + du) - plant.derivatives(0, op.x, op.u - du)) / (2 * eps)
+    assert np.allclose(b[:, 0], fd, rtol=1e-5, atol=1e-8)
+
+
 def test_second_order_nomoto_round_trip():
     K, T1, T2, T3 = -2.0, -100.0, 1.5, 4.0
     tf = ct.tf([K * T3, K], np.polymul([T1, 1.0], [T2, 1.0]))

@@ -64,6 +64,14 @@ def test_dask_local_cluster_gives_the_identical_frame(cases, sequential):
     pd.testing.assert_frame_equal(sequential, frame)
 
 
+def test_dask_scheduler_address_gives_the_identical_frame(cases, sequential):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        frame = run_campaign(cases[:2], "dask", dask_address=cluster.scheduler_address, progress=False)
+    pd.testing.assert_frame_equal(sequential.iloc[:2], frame)
+
+
 def test_monte_carlo_draws_are_reproducible():
     draws = {"scenario.initial.heading_deg": distribution({"uniform": [-10.0, 10.0]}),
              "scenario.initial.position_m.1": distribution({"normal": [-5.0, 0.5]})}
