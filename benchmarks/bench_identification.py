@@ -7,19 +7,9 @@ in this process, including the one-off CasADi set-up each fit repeats.
 from __future__ import annotations
 
 import math
-import statistics
-import time
+from benchmarks.timing import median_and_best
 
 TARGET_S = 10.0
-
-
-def _time(fn, repeat):
-    out = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        out.append(time.perf_counter() - t0)
-    return statistics.median(out), min(out)
 
 
 def main(quick: bool = False) -> str:
@@ -31,7 +21,7 @@ def main(quick: bool = False) -> str:
     repeat = 2 if quick else 7
     noise = math.radians(0.03)
     tanker = AbkowitzPlant()
-    sim_med, _ = _time(lambda: zigzag(tanker, 20.0), repeat)
+    sim_med, _ = median_and_best(lambda: zigzag(tanker, 20.0), repeat)
     records = {"nomoto 20/20": zigzag(NomotoPlant(), 20.0).to_log(heading_noise_rad=noise, seed=1),
                "tanker-model 20/20": zigzag(tanker, 20.0).to_log(heading_noise_rad=noise, seed=1)}
     rows = ["| task | samples | median (s) | best (s) | target |", "|---|---|---|---|---|",
@@ -41,7 +31,7 @@ def main(quick: bool = False) -> str:
         for method, free in (("ls", False), ("ls", True), ("shooting", False), ("shooting", True)):
             if rec_name.startswith("tanker") and method == "ls" and not free:
                 continue  # course-unstable record: the n1 = 1 least-squares fit refuses it
-            med, best = _time(lambda: NomotoFit(method=method, free_n1=free).fit(log), repeat)
+            med, best = median_and_best(lambda: NomotoFit(method=method, free_n1=free).fit(log), repeat)
             ok = "met" if med < TARGET_S else "MISSED"
             rows.append(f"| Nomoto {method}{' free n1' if free else ''}, {rec_name} | {log.n} | "
                         f"{med:.3f} | {best:.3f} | < {TARGET_S:g} s {ok} |")
@@ -50,7 +40,7 @@ def main(quick: bool = False) -> str:
     logs = [m.to_log(rate_noise_rad_s=math.radians(0.01), velocity_noise_mps=1e-3, seed=i)
             for i, m in enumerate(tests)]
     n = sum(lg.n for lg in logs)
-    med, best = _time(lambda: AbkowitzFit().fit(logs), repeat)
+    med, best = median_and_best(lambda: AbkowitzFit().fit(logs), repeat)
     rows.append(f"| Abkowitz 17 coefficients, 3 zigzags + 2 turning circles | {n} | {med:.3f} | "
                 f"{best:.3f} | < {TARGET_S:g} s {'met' if med < TARGET_S else 'MISSED'} |")
     return "\n".join(rows)

@@ -7,8 +7,7 @@ in the same process, so the ratio is measured in one run.
 """
 from __future__ import annotations
 
-import statistics
-import time
+from benchmarks.timing import median_and_best
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -34,15 +33,6 @@ def reference_loop(scenario, controller, plant) -> np.ndarray:
     return np.vstack(traj)
 
 
-def _time(fn, repeat):
-    out = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        out.append(time.perf_counter() - t0)
-    return statistics.median(out), min(out)
-
-
 def main(quick: bool = False) -> str:
     base = load_scenario("offset-start")
     rows = ["| plant | shipgnc median (ms) | best (ms) | real-time factor | reference loop (ms) | speed-up | target |",
@@ -51,8 +41,8 @@ def main(quick: bool = False) -> str:
         sc = base.replace(plant=plant_name)
         plant = make_plant(plant_name)
         simulate(sc, make_controller("vf-smc"), plant)  # compile and warm up
-        med, best = _time(lambda: simulate(sc, make_controller("vf-smc"), plant), 5 if quick else 30)
-        ref_med, _ = _time(lambda: reference_loop(sc, make_controller("vf-smc"), plant), 1 if quick else 3)
+        med, best = median_and_best(lambda: simulate(sc, make_controller("vf-smc"), plant), 5 if quick else 30)
+        ref_med, _ = median_and_best(lambda: reference_loop(sc, make_controller("vf-smc"), plant), 1 if quick else 3)
         rtf = sc.duration_s / med
         ok = "met" if (plant_name != "tanker-model" or (rtf >= 5000 and ref_med / med >= 10)) else "MISSED"
         target = "RTF >= 5000 and >= 10x reference" if plant_name == "tanker-model" else "-"
