@@ -15,8 +15,8 @@ the VO gate, which no MPC uses):
    parameters as time-varying parameters; ``make_step`` on the same recorded states, in order,
    so that do-mpc warm starts itself from its previous solution as a user would;
 5. the LTV-MPC closed loop (its own trajectory; cvxpy + OSQP);
-6. (full mode, first scenario) ours with the NLP functions JIT-compiled to C (``jit=True``), and
-   CasADi's ``sqpmethod`` (qrqp) for 2 s, which fails on this problem (reported, not hidden).
+6. the same closed loop with CasADi's ``sqpmethod`` (qrqp QPs, eigenvalue-clipped Hessian), and
+   (full mode, first scenario) ours with the NLP functions JIT-compiled to C (``jit=True``).
 
 Times are wall-clock per step: ``solver call`` for ours (``info['solve_time_s']``), the solver
 call for cold IPOPT, ``make_step`` for do-mpc (what a do-mpc user pays per step). The control
@@ -163,7 +163,8 @@ def main(quick: bool = False) -> str:
     h = 0.1
     rows = ["| scenario | solver | steps | median (ms) | p95 (ms) | max (ms) | failures | median vs ours |",
             "|---|---|---|---|---|---|---|---|"]
-    ratios = {"cold IPOPT": [], "do-mpc make_step": [], "IPOPT warm (ours)": [], "fatrop warm + jit (ours)": []}
+    ratios = {"cold IPOPT": [], "do-mpc make_step": [], "IPOPT warm (ours)": [], "fatrop warm + jit (ours)": [],
+              "sqpmethod+qrqp warm (ours)": []}
     ours_all = []
     for name in names:
         sc = load_scenario(name)
@@ -178,6 +179,9 @@ def main(quick: bool = False) -> str:
         rows.append(f"| {name} | **ours: fatrop, warm** | {n} | {ours[0]:.2f} | {ours[1]:.2f} | {ours[2]:.2f} | {fails} | 1.0x |")
         warm = simulate(sc, NMPC(solver="ipopt"), plant, duration_s=window_s)
         others = [("IPOPT warm (ours)", warm.info["solve_time_s"][:-1], int(np.nansum(warm.info["solve_failed"][:-1])))]
+        sqp = simulate(sc, NMPC(solver="sqpmethod"), plant, duration_s=window_s)
+        others.append(("sqpmethod+qrqp warm (ours)", sqp.info["solve_time_s"][:-1],
+                       int(np.nansum(sqp.info["solve_failed"][:-1]))))
         if name == names[0] and not quick:  # compiled NLP functions: ~15 s to build, once
             jit = simulate(sc, NMPC(jit=True), plant, duration_s=window_s)
             others.append(("fatrop warm + jit (ours)", jit.info["solve_time_s"][:-1],
@@ -198,10 +202,6 @@ def main(quick: bool = False) -> str:
         st = stats_ms(ltv.info["step_time_s"][:-1])
         rows.append(f"| {name} | LTV-MPC (cvxpy+OSQP, own loop) | {ltv.n - 1} | {s[0]:.2f} | {s[1]:.2f} | {s[2]:.2f} | "
                     f"{int(np.nansum(ltv.info['solve_failed'][:-1]))} | step incl. linearisation: {st[0]:.2f} ms median |")
-    sqp = simulate(load_scenario(names[0]), NMPC(solver="sqpmethod"), duration_s=2.0)
-    s = stats_ms(sqp.info["solve_time_s"][:-1])
-    rows.append(f"| {names[0]} | sqpmethod + qrqp (2 s) | {sqp.n - 1} | {s[0]:.2f} | {s[1]:.2f} | {s[2]:.2f} | "
-                f"{int(np.nansum(sqp.info['solve_failed'][:-1]))} | |")
     med, p95, mx = stats_ms(ours_all)
     period_ms = h * 1e3
     verdict = lambda ok: "met" if ok else "MISSED"  # noqa: E731

@@ -130,7 +130,7 @@ def make_solver(name: str, nlp: dict, equality: list, max_iter: int, warm: bool,
     if name == "ipopt":
         opts = {"ipopt": {"print_level": 0, "sb": "yes", "max_iter": max_iter, "tol": tol,
                           "acceptable_tol": 1e-4, "acceptable_iter": 5},
-                "print_time": False, "error_on_fail": False}
+                "print_time": False, "error_on_fail": False, "calc_lam_p": False}
         if warm:
             opts["ipopt"].update({"warm_start_init_point": "yes", "warm_start_bound_push": 1e-6,
                                   "warm_start_mult_bound_push": 1e-6, "warm_start_slack_bound_push": 1e-6,
@@ -138,15 +138,15 @@ def make_solver(name: str, nlp: dict, equality: list, max_iter: int, warm: bool,
         return ca.nlpsol("nmpc", "ipopt", nlp, {**opts, **jit_opts})
     if name == "fatrop":
         opts = {"structure_detection": "auto", "equality": equality, "print_time": False,
-                "error_on_fail": False, "fatrop": {"print_level": 0, "max_iter": max_iter, "tol": tol}}
+                "error_on_fail": False, "calc_lam_p": False, "fatrop": {"print_level": 0, "max_iter": max_iter, "tol": tol}}
         if warm:
             opts["fatrop"].update({"mu_init": warm_mu_init, "bound_push": 1e-4})
         return ca.nlpsol("nmpc", "fatrop", nlp, {**opts, **jit_opts})
     if name == "sqpmethod":
         opts = {"qpsol": "qrqp", "print_header": False, "print_iteration": False, "print_status": False,
-                "print_time": False, "error_on_fail": False, "max_iter": max_iter,
+                "print_time": False, "error_on_fail": False, "calc_lam_p": False, "max_iter": max_iter,
                 "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False},
-                "convexify_strategy": "regularize", "tol_pr": tol, "tol_du": tol}
+                "convexify_strategy": "eigen-clip", "tol_pr": tol, "tol_du": tol}
         return ca.nlpsol("nmpc", "sqpmethod", nlp, {**opts, **jit_opts})
     raise ValueError(f"solver {name!r} unknown; allowed: {', '.join(SOLVERS)}")
 
