@@ -109,7 +109,7 @@ def test_nlp_is_built_once_and_reused_across_steps_and_resets():
     assert len(ctrl._cache) == 1
 
 
-@pytest.mark.parametrize("solver", ["ipopt", "fatrop"])
+@pytest.mark.parametrize("solver", ["ipopt", "fatrop", "sqpmethod"])
 def test_solvers_agree_on_the_first_move(solver):
     sc = scenario(5.0)
     plant = make_plant(sc.plant)
