@@ -22,7 +22,8 @@ Budget choices (full mode < 40 s on two cores, quick mode < 8 s):
   controllers), and full mode runs the controllers in a pool of two processes.
 
 Outputs: ``comparison_study.{pdf,png}`` (RMS cross-track, minimum clearance and per-step
-controller time for each scenario and controller) with its data ``comparison_study.csv``, and
+controller time for each scenario and controller; the cascades report no step time, so theirs
+is the simulation wall time per step, an upper bound) with its data ``comparison_study.csv``, and
 the table ``comparison_study.md``.
 """
 from __future__ import annotations
