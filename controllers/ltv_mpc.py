@@ -24,8 +24,13 @@ Cost::
 
 (scaled units; y_e_dot / U = sin of the course error, linearised like the dynamics, so that a
 steady crab angle against a current costs nothing) with hard |delta| <= delta_max and |delta_k - delta_{k-1}| <= rate_max dt
-(rate_max h for the first move). Path following only: this baseline has no obstacle terms
-(documented in docs/BASELINES.md); it tracks the segment the :class:`PathTracker` is on.
+(rate_max h for the first move). It tracks the segment the :class:`PathTracker` is on.
+
+Obstacles: the along-track position s (m, origin at the ship, s_dot = u cos psi~ - v sin psi~ +
+c_par, linearised the same way) joins the state, and each obstacle's conflict-position ellipse
+(the NMPC's keep-out region) enters as g(p) = sqrt(d^T M d) - 1 >= -slack, linearised at the
+previous predicted positions (a tangent half-plane a stage, sequential-convex style), with
+the slacks under an L1 exact penalty so the QP is always feasible.
 
 This module also holds the two small estimators both MPCs share (no CasADi here).
 """
@@ -33,16 +38,26 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 
 import numpy as np
 
 from controllers.smc import SpeedPI
+from controllers.velocity_obstacle import ConflictDomain
 from models.nomoto import PAPER_NOMOTO, NomotoParams
 from research.path import PathTracker
 
 SCALE_Y_M, SCALE_PSI_RAD, SCALE_R_RAD_S = 1.0, 0.5, 0.05
 #: rows of the stage-coefficient Parameter: Ad entries, Bd entries, offsets, course-rate terms
-COEFFICIENTS = ("a_yp", "a_yr", "a_pr", "a_rr", "b_p", "b_r", "c_y", "c_p", "c_r", "v_p", "v_c")
+COEFFICIENTS = ("a_yp", "a_yr", "a_pr", "a_rr", "b_p", "b_r", "c_y", "c_p", "c_r", "v_p", "v_c", "a_sp", "c_s")
+SCALE_S_M = 10.0
+
+
+def ellipse_matrix(domain) -> tuple[float, float, float]:
+    """(m11, m12, m22) of M with d^T M d = 1 on a ConfP ellipse (North-East, m^-2)."""
+    c, s = math.cos(domain.orientation_rad), math.sin(domain.orientation_rad)
+    ia, ib = 1.0 / domain.semi_major_m ** 2, 1.0 / domain.semi_minor_m ** 2
+    return c * c * ia + s * s * ib, c * s * (ia - ib), s * s * ia + c * c * ib
 
 
 def current_estimate(obs) -> tuple[float, float]:
@@ -117,6 +132,10 @@ class LTVMPC:
         Gain of :class:`YawBiasObserver`.
     solver : str
         "OSQP" (default) or "CLARABEL".
+    avoid_obstacles : bool
+        Add the linearised keep-out constraints (soft, L1 slacks).
+    margin_m, slack_penalty : float
+        Keep-out margin beyond obstacle + hull half-diagonal (m); L1 penalty on the slacks.
     """
 
     name = "ltv-mpc"
@@ -125,7 +144,8 @@ class LTVMPC:
                  q_rate: float = 0.2, r_rudder: float = 0.05, r_rudder_rate: float = 0.5,
                  terminal_factor: float = 5.0, model: NomotoParams | dict = PAPER_NOMOTO,
                  bias_gain: float = 0.3, sway_filter_s: float = 0.0, solver: str = "OSQP",
-                 switch_radius_m: float = 0.0):
+                 switch_radius_m: float = 0.0, avoid_obstacles: bool = True, margin_m: float = 0.5,
+                 slack_penalty: float = 100.0):
         if isinstance(model, dict):
             model = NomotoParams(**model)
         if not (math.isfinite(sway_filter_s) and sway_filter_s >= 0.0):
@@ -144,27 +164,33 @@ class LTVMPC:
         self.horizon, self.dt_s, self.model, self.solver = horizon, dt_s, model, solver
         self.weights = (q_cross, q_course, q_rate, r_rudder, r_rudder_rate, terminal_factor)
         self.bias_gain, self.switch_radius_m = bias_gain, switch_radius_m
+        for key, v in (("margin_m", margin_m), ("slack_penalty", slack_penalty)):
+            if not (math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"{key} must be finite and >= 0, got {v!r}")
+        self.avoid_obstacles, self.margin_m, self.slack_penalty = bool(avoid_obstacles), margin_m, slack_penalty
         self.params = {"horizon": horizon, "dt_s": dt_s, "q_cross": q_cross, "q_course": q_course,
                        "q_rate": q_rate, "r_rudder": r_rudder, "r_rudder_rate": r_rudder_rate,
                        "terminal_factor": terminal_factor, "bias_gain": bias_gain, "sway_filter_s": sway_filter_s, "solver": solver,
+                       "avoid_obstacles": bool(avoid_obstacles), "margin_m": margin_m, "slack_penalty": slack_penalty,
                        "model": {"T_s": model.T_s, "K_per_s": model.K_per_s,
                                  "n3_s2_per_rad2": model.n3_s2_per_rad2, "n1": model.n1}}
+        self._problems: dict = {}
         self.problem_ = None
 
     def describe(self) -> dict:
         return {"name": self.name, **self.params}
 
     # -- the QP, built once ---------------------------------------------------------------
-    def _build(self, rudder_max_rad: float) -> None:
+    def _build(self, n_obs: int) -> dict:
         import cvxpy as cp
         N = self.horizon
         qy, qp, qr, rd, rdd, tf = self.weights
-        y, p, r = cp.Variable(N + 1), cp.Variable(N + 1), cp.Variable(N + 1)
+        y, p, r, s = cp.Variable(N + 1), cp.Variable(N + 1), cp.Variable(N + 1), cp.Variable(N + 1)
         d = cp.Variable(N)
         # every stage coefficient in one (11, N) Parameter: one value write (and check) a step
         coef = cp.Parameter((len(COEFFICIENTS), N))
         par = {k: coef[i] for i, k in enumerate(COEFFICIENTS)}
-        z0 = cp.Parameter(3)
+        z0 = cp.Parameter(3)  # y_e, psi~, r (scaled); s_0 = 0: the frame moves with the ship
         d_prev = cp.Parameter()
         step0 = cp.Parameter(nonneg=True)  # first rudder move bound (scaled)
         step = self.model_rate_step_scaled
@@ -172,16 +198,25 @@ class LTVMPC:
                 y[1:] == y[:-1] + cp.multiply(par["a_yp"], p[:-1]) + cp.multiply(par["a_yr"], r[:-1]) + par["c_y"],
                 p[1:] == p[:-1] + cp.multiply(par["a_pr"], r[:-1]) + cp.multiply(par["b_p"], d) + par["c_p"],
                 r[1:] == cp.multiply(par["a_rr"], r[:-1]) + cp.multiply(par["b_r"], d) + par["c_r"],
+                s[0] == 0.0, s[1:] == s[:-1] + cp.multiply(par["a_sp"], p[:-1]) + par["c_s"],
                 cp.abs(d) <= 1.0, cp.abs(d[0] - d_prev) <= step0, cp.abs(cp.diff(d)) <= step]
         course = cp.multiply(par["v_p"], p[1:]) + par["v_c"]  # y_e_dot / U ~ sin(course error)
         cost = (qy * cp.sum_squares(y[1:N]) + qp * cp.sum_squares(course[:-1]) + qr * cp.sum_squares(r[1:])
                 + tf * (qy * cp.square(y[N]) + qp * cp.square(course[-1]))
                 + rd * cp.sum_squares(d) + rdd * (cp.square(d[0] - d_prev) + cp.sum_squares(cp.diff(d))))
-        self.problem_ = cp.Problem(cp.Minimize(cost), cons)
-        if not self.problem_.is_dpp():
+        keep_out = None
+        if n_obs:  # linearised keep-out: G_s s + G_y y + g0 >= -slack (stages 1..N), L1 penalty
+            keep_out = cp.Parameter((3 * n_obs, N))
+            slack = cp.Variable((n_obs, N), nonneg=True)
+            for j in range(n_obs):
+                cons.append(cp.multiply(keep_out[3 * j], s[1:]) + cp.multiply(keep_out[3 * j + 1], y[1:])
+                            + keep_out[3 * j + 2] >= -slack[j])
+            cost = cost + self.slack_penalty * cp.sum(slack)
+        problem = cp.Problem(cp.Minimize(cost), cons)
+        if not problem.is_dpp():
             raise RuntimeError("LTV-MPC problem is not DPP")
-        self.vars_, self.coef_, self.z0_, self.d_prev_, self.step0_ = (y, p, r, d), coef, z0, d_prev, step0
-        self._built_for = rudder_max_rad
+        return {"problem": problem, "vars": (y, p, r, d, s), "coef": coef, "z0": z0, "d_prev": d_prev,
+                "step0": step0, "keep_out": keep_out}
 
     def reset(self, scenario, plant, seed=None) -> None:
         self.h = scenario.simulation.control_period_s
@@ -189,8 +224,17 @@ class LTVMPC:
         rate = plant.actuators.rudder_rate_max_rad_s
         self.model_rate_step_scaled = min(2.0, rate * self.dt_s / self.rudder_max)
         self.step0_value = min(2.0, rate * self.h / self.rudder_max)
-        if self.problem_ is None or self._built_for != self.rudder_max:
-            self._build(self.rudder_max)
+        n_obs = len(scenario.obstacles) if self.avoid_obstacles else 0
+        key = (n_obs, self.rudder_max, self.model_rate_step_scaled)
+        if key not in self._problems:  # built and compiled once per structure
+            self._problems[key] = self._build(n_obs)
+        b = self._problems[key]
+        self.problem_, self.vars_, self.coef_, self.z0_ = b["problem"], b["vars"], b["coef"], b["z0"]
+        self.d_prev_, self.step0_, self.keep_out_ = b["d_prev"], b["step0"], b["keep_out"]
+        half_diag = 0.5 * math.hypot(plant.hull_length_m, plant.hull_beam_m)
+        self.domains = [ConflictDomain.around(o, half_diag + self.margin_m) for o in scenario.obstacles[:n_obs]]
+        self.path = scenario.path
+        self.segment = -1
         self.tracker = PathTracker(scenario.path, self.switch_radius_m)
         self.speed = SpeedPI()
         self.speed.reset(plant, self.h)
@@ -199,19 +243,27 @@ class LTVMPC:
         self.observer.reset(self.h, self.rudder_max)
         self.sway = LowPass(self.sway_filter_s, self.h)
         self.last_cmd = 0.0
-        self.plan_p = None  # previous predicted psi~ (rad) and r (rad/s), length N+1
-        self.plan_r = None
+        self.plan_p = self.plan_r = None  # previous predicted psi~ (rad) and r (rad/s), length N+1
+        self.plan_s = self.plan_y = None  # ... and along-track (m, segment frame) and y_e (m)
         self.plan_d = None
+        self._fresh = True
         self.iterations_ = []
 
-    def _set_parameters(self, U: float, V: float, c_perp: float, b: float, psi_e: float, r0: float) -> None:
+    def _set_parameters(self, U: float, V: float, c_perp: float, c_par: float, b: float, psi_e: float,
+                        r0: float, y_e: float, s_ship: float) -> None:
         N, dt, m = self.horizon, self.dt_s, self.model
         if self.plan_p is None:
             pb, rb = np.full(N + 1, psi_e), np.full(N + 1, r0)
+            k = np.arange(N + 1) * dt
+            sb = k * (U * math.cos(psi_e) - V * math.sin(psi_e) + c_par)
+            yb = y_e + k * (U * math.sin(psi_e) + V * math.cos(psi_e) + c_perp)
         else:  # previous prediction, shifted by one control period
             tt = np.arange(N + 1) * dt + self.h
             grid = np.arange(N + 1) * dt
             pb, rb = np.interp(tt, grid, self.plan_p), np.interp(tt, grid, self.plan_r)
+            sb, yb = np.interp(tt, grid, self.plan_s) - s_ship, np.interp(tt, grid, self.plan_y)
+        if self.keep_out_ is not None:
+            self.keep_out_.value = self._keep_out(sb[1:] + s_ship, yb[1:])
         a_all = U * np.cos(pb) - V * np.sin(pb)                     # d y_dot / d psi~
         fy_all = U * np.sin(pb) + V * np.cos(pb) - a_all * pb + c_perp  # affine part of y_dot
         pv = {"v_p": a_all[1:] * SCALE_PSI_RAD / U, "v_c": fy_all[1:] / U}
@@ -231,38 +283,79 @@ class LTVMPC:
         pv["c_y"] = fy * dt / Sy
         pv["c_p"] = 0.5 * dt * dt * fr / Sp
         pv["c_r"] = (dt - 0.5 * damp * dt * dt) * fr / Sr
+        g_s = U * np.cos(pb) - V * np.sin(pb) + c_par       # along-track speed and its slope in psi~
+        h_s = -U * np.sin(pb) - V * np.cos(pb)
+        pv["a_sp"] = h_s * dt * Sp / SCALE_S_M
+        pv["c_s"] = (g_s - h_s * pb) * dt / SCALE_S_M
         self.coef_.value = np.vstack([pv[k] for k in COEFFICIENTS])
+
+    def _enter_segment(self, k: int) -> None:
+        """Obstacles in the path frame of segment k: centre (s, y_e) and ellipse matrix R^T M R."""
+        x0, y0, gam, _ = self.path.segment(k)
+        c, s = math.cos(gam), math.sin(gam)
+        R = np.array([[c, -s], [s, c]])  # (s, y_e) -> (north, east)
+        self.obs_frame = []
+        for dom in self.domains:
+            m11, m12, m22 = ellipse_matrix(dom)
+            dx, dy = dom.center_m[0] - x0, dom.center_m[1] - y0
+            self.obs_frame.append((dx * c + dy * s, -dx * s + dy * c, R.T @ np.array([[m11, m12], [m12, m22]]) @ R))
+        self.segment = k
+        self.plan_p = self.plan_r = self.plan_s = self.plan_y = None  # the old plan is in the old frame
+
+    def _keep_out(self, s_abs: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Rows (G_s, G_y, g0) a obstacle of g(p) = sqrt(d^T M d) - 1 linearised at (s_abs, y)."""
+        out = np.zeros((3 * len(self.obs_frame), s_abs.size))
+        for j, (sc, yc, M) in enumerate(self.obs_frame):
+            ds, dy = s_abs - sc, y - yc
+            tiny = ds * ds + dy * dy < 1e-12
+            dy = np.where(tiny, 1e-6, dy)  # on the centre: push to starboard (the VO rule's side)
+            q = M[0, 0] * ds * ds + 2 * M[0, 1] * ds * dy + M[1, 1] * dy * dy
+            root = np.sqrt(q)
+            gs, gy = (M[0, 0] * ds + M[0, 1] * dy) / root, (M[0, 1] * ds + M[1, 1] * dy) / root
+            out[3 * j] = gs * SCALE_S_M
+            out[3 * j + 1] = gy * SCALE_Y_M
+            out[3 * j + 2] = root - 1.0 - gs * (ds + sc) - gy * (dy + yc) + gs * self._s_ship
+        return out
 
     def __call__(self, t, obs):
         t0 = time.perf_counter()
         y_e, gamma, seg = self.tracker.update(obs.x, obs.y)
+        if seg != self.segment:
+            self._enter_segment(seg)
+        s_ship = self.path.cross_track(obs.x, obs.y, seg)[1]
+        self._s_ship = s_ship
         b = self.observer.update(obs.r, obs.delta)
         cx, cy = current_estimate(obs)
         c_perp = -cx * math.sin(gamma) + cy * math.cos(gamma)
+        c_par = cx * math.cos(gamma) + cy * math.sin(gamma)
         psi_e = math.remainder(obs.psi - gamma, 2 * math.pi)
         U = max(obs.u, 0.05)
-        self._set_parameters(U, self.sway.update(obs.v), c_perp, b, psi_e, obs.r)
+        self._set_parameters(U, self.sway.update(obs.v), c_perp, c_par, b, psi_e, obs.r, y_e, s_ship)
         self.z0_.value = np.array([y_e / SCALE_Y_M, psi_e / SCALE_PSI_RAD, obs.r / SCALE_R_RAD_S])
         self.d_prev_.value = self.last_cmd / self.rudder_max
         self.step0_.value = self.step0_value
         ts = time.perf_counter()
         failed = 0.0
         try:
-            if self.solver == "OSQP":
-                # the first solve after reset sets OSQP up afresh: a reused controller must not
-                # warm start from its previous run (bit-identical results for the same scenario)
-                self.problem_.solve(solver="OSQP", warm_start=self.plan_p is not None, eps_abs=1e-4, eps_rel=1e-4,
-                                    max_iter=4000, adaptive_rho=True)
-            else:
-                self.problem_.solve(solver="CLARABEL")
+            with warnings.catch_warnings():  # "inaccurate" is reported through the status
+                warnings.simplefilter("ignore", UserWarning)
+                if self.solver == "OSQP":
+                    # the first solve after reset sets OSQP up afresh: a reused controller must not
+                    # warm start from its previous run (bit-identical results for the same scenario)
+                    self.problem_.solve(solver="OSQP", warm_start=not self._fresh, eps_abs=1e-4, eps_rel=1e-4,
+                                        max_iter=4000, adaptive_rho=True)
+                else:
+                    self.problem_.solve(solver="CLARABEL")
             ok = self.problem_.status in ("optimal", "optimal_inaccurate")
         except Exception:  # solver error: counted, fallback used
             ok = False
         solve_s = time.perf_counter() - ts
-        y, p, r, d = self.vars_
+        self._fresh = False
+        y, p, r, d, s = self.vars_
         if ok and d.value is not None:
             delta = float(d.value[0]) * self.rudder_max
             self.plan_p, self.plan_r = p.value * SCALE_PSI_RAD, r.value * SCALE_R_RAD_S
+            self.plan_s, self.plan_y = s.value * SCALE_S_M + s_ship, y.value * SCALE_Y_M
             self.plan_d = d.value * self.rudder_max
         else:
             failed = 1.0

@@ -41,7 +41,7 @@ import time
 import casadi as ca
 import numpy as np
 
-from controllers.ltv_mpc import LowPass, YawBiasObserver, current_estimate
+from controllers.ltv_mpc import LowPass, YawBiasObserver, current_estimate, ellipse_matrix
 from controllers.smc import SpeedPI
 from controllers.velocity_obstacle import ConflictDomain
 from models.base import rk4_map
@@ -50,13 +50,6 @@ from research.path import PathTracker
 
 NZ = 5
 SOLVERS = ("ipopt", "fatrop", "sqpmethod")
-
-
-def ellipse_matrix(domain: ConflictDomain) -> tuple[float, float, float]:
-    """(m11, m12, m22) of M with d^T M d = 1 on the ConfP ellipse (North-East, m^-2)."""
-    c, s = math.cos(domain.orientation_rad), math.sin(domain.orientation_rad)
-    ia, ib = 1.0 / domain.semi_major_m ** 2, 1.0 / domain.semi_minor_m ** 2
-    return c * c * ia + s * s * ib, c * s * (ia - ib), s * s * ia + c * c * ib
 
 
 def build_nlp(model: NomotoParams, horizon: int, dt_s: float, n_obs: int, weights: tuple, rudder_max: float,

@@ -110,3 +110,18 @@ def test_deterministic():
     a = simulate(sc, LTVMPC(**FAST))
     b = simulate(sc, LTVMPC(**FAST))
     assert np.array_equal(a.states, b.states)
+
+
+def test_linearised_keep_out_passes_an_obstacle_on_the_path():
+    sc = parse_scenario({
+        "name": "ltv-obstacle", "duration_s": 90.0, "ship": {"model": "tanker-model"},
+        "initial": {"position_m": [0.0, 0.0], "heading_deg": 0.0, "speed_mps": 0.5},
+        "path": {"waypoints_m": [[0.0, 0.0], [200.0, 0.0]], "speed_mps": 0.5},
+        "obstacles": [{"shape": "circle", "center_m": [25.0, 0.0], "radius_m": 1.0}]})
+    avoid = simulate(sc, LTVMPC(**FAST))
+    blind = simulate(sc, LTVMPC(avoid_obstacles=False, **FAST))
+    assert blind.collided
+    assert not avoid.collided
+    assert float(np.min(avoid.clearance_m)) > 0.2
+    assert abs(avoid.cross_track_m[-1]) < 0.5
+    assert summarize(avoid)["solve_failures"] == 0
