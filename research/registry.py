@@ -31,7 +31,7 @@ CONTROLLER_DOCS: dict[str, str] = {
     "ilos-smc": "baseline: integral LOS (Borhaug, Pavlov, Pettersen 2008) + the same SMC autopilot",
     "los-smc-vo": "baseline: LOS + the paper's repelling field/VO gate (eq. 24) + the same SMC autopilot",
     "nmpc": "baseline: CasADi NMPC, Nomoto+kinematics, multiple shooting, soft keep-out ellipses (fatrop/ipopt)",
-    "ltv-mpc": "baseline: LTV-MPC on the linearised heading/cross-track model, cvxpy DPP QP + OSQP",
+    "ltv-mpc": "baseline: LTV-MPC on the linearised heading/cross-track model + soft keep-out, cvxpy DPP QP + OSQP",
 }
 
 
