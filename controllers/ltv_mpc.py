@@ -6,14 +6,14 @@ Prediction model (path frame of the current segment, angle gamma_p; Nomoto desig
     psi~_dot  = r
     r_dot     = (K delta + b^ - n3 r^3 - n1 r) / T   eq. (7), b^ from :class:`YawBiasObserver`
 
-with u, v the measured surge and sway speeds (m/s, held; the drift angle) and c_perp the cross-path component of the estimated
-current (m/s). Along the previous predicted trajectory (psi~_bar_k, r_bar_k) the model is
+with u, v the measured surge and sway speeds (m/s, held; the drift angle) and c_perp the
+cross-path component of the estimated current (m/s). Along the previous predicted trajectory (psi~_bar_k, r_bar_k) the model is
 linearised, ``z_dot = A_k z + B delta + c_k``, and discretised with a second-order Taylor
 expansion over the prediction step dt: ``Ad = I + A dt + A^2 dt^2/2``,
 ``Bd = (I dt + A dt^2/2) B``; the affine term likewise. The non-zero entries of Ad, Bd and the
-offsets are cvxpy Parameters (one vector of length N each), so the QP is DPP: it is built and
-compiled once in ``reset`` and each step only writes ``Parameter.value`` and calls OSQP, warm
-started from its previous solution.
+offsets are the rows of one cvxpy Parameter (``COEFFICIENTS`` x N), so the QP is DPP: it is
+built and compiled once (per obstacle count, cached on the controller) and each step only
+writes ``Parameter.value`` and calls OSQP, warm started from its previous solution.
 
 Scaling: the variables are y_e / 1 m, psi~ / 0.5 rad, r / 0.05 rad/s and delta / delta_max, so
 every entry is O(1) and OSQP (adaptive rho) converges in tens of iterations.
@@ -23,8 +23,8 @@ Cost::
     sum_k q_y y_e^2 + q_chi (y_e_dot / U)^2 + q_r r^2 + r_d delta^2 + r_dd (delta_k - delta_{k-1})^2
 
 (scaled units; y_e_dot / U = sin of the course error, linearised like the dynamics, so that a
-steady crab angle against a current costs nothing) with hard |delta| <= delta_max and |delta_k - delta_{k-1}| <= rate_max dt
-(rate_max h for the first move). It tracks the segment the :class:`PathTracker` is on.
+steady crab angle against a current costs nothing) with hard |delta| <= delta_max and
+|delta_k - delta_{k-1}| <= rate_max dt (rate_max h for the first move). It tracks the segment the :class:`PathTracker` is on.
 
 Obstacles: the along-track position s (m, origin at the ship, s_dot = u cos psi~ - v sin psi~ +
 c_par, linearised the same way) joins the state, and each obstacle's conflict-position ellipse
@@ -136,6 +136,8 @@ class LTVMPC:
         Add the linearised keep-out constraints (soft, L1 slacks).
     margin_m, slack_penalty : float
         Keep-out margin beyond obstacle + hull half-diagonal (m); L1 penalty on the slacks.
+    switch_radius_m : float
+        Waypoint switching distance before a segment end (m).
     """
 
     name = "ltv-mpc"
