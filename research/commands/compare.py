@@ -120,13 +120,14 @@ def plot_overlay(scenario, results, stem: Path) -> list[Path]:
     ax = axes[0, 0]
     draw_path(ax, scenario)
     draw_obstacles(ax, scenario)
-    for res in results:
-        name = res.metadata["controller"]
+    colours = [f"C{i}" for i in range(10) if i != 3]  # C3 is red, the colour of the path
+    for i, res in enumerate(results):
+        name, c = res.metadata["controller"], colours[i % len(colours)]
         t = res.time
-        ax.plot(res.series("y"), res.series("x"), label=name)
-        axes[0, 1].plot(t, np.degrees(np.unwrap(res.series("psi"))), label=name)
-        axes[1, 0].plot(t, np.degrees(res.series("delta")), label=name)
-        axes[1, 1].plot(t, res.cross_track_m, label=name)
+        ax.plot(res.series("y"), res.series("x"), color=c, label=name)
+        axes[0, 1].plot(t, np.degrees(np.unwrap(res.series("psi"))), color=c, label=name)
+        axes[1, 0].plot(t, np.degrees(res.series("delta")), color=c, label=name)
+        axes[1, 1].plot(t, res.cross_track_m, color=c, label=name)
     # zoom on where the ships sailed (the path may run far beyond a shortened run)
     xs = np.concatenate([r.series("x") for r in results] + [np.array([o.center_m[0] for o in scenario.obstacles])])
     ys = np.concatenate([r.series("y") for r in results] + [np.array([o.center_m[1] for o in scenario.obstacles])])
