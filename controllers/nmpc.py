@@ -314,7 +314,6 @@ class NMPC:
 
     def _guess(self, z0, pm):
         """Shifted previous solution (interpolated by one control period), else a roll-out."""
-        b = self.built_
         if self.sol_ is None or not self.warm_start:
             w, zs = self.cold_guess(z0, pm)
             return w, None, None, zs

@@ -27,7 +27,6 @@ def figures_for(names, numbers, out_dir: Path) -> list[Path]:
     # trajectories (Fig. 10 / 13): the first 45 m of the run, where the obstacles are
     fig, axes = figure(rows, cols, size=size)
     for ax, (n, (sc, res)) in zip(np.ravel(axes), runs.items()):
-        x0 = sc.path.waypoints_m[0][0]
         keep = res.time <= 160.0
         draw_trajectory(ax, sc, _clip(res, keep), arrows=30)
         ax.set_title(LABELS[n], fontsize=9)

@@ -61,7 +61,6 @@ def draw_path(ax, scenario) -> None:
 
 def plot_run(result, stem: Path) -> list[Path]:
     """Trajectory, heading, speed, rudder and cross-track of one run."""
-    from research.scenario import parse_scenario  # noqa: F401  (scenario dict is in metadata)
     fig, axes = figure(2, 2, size=(7.2, 5.4))
     x, y = result.series("x"), result.series("y")
     ax = axes[0, 0]

@@ -19,6 +19,8 @@ import math
 import tempfile
 from pathlib import Path
 
+from research.commands import emit
+
 
 def register(sub) -> None:
     p = sub.add_parser("identify", help="identify a ship model from manoeuvring-test logs")
@@ -65,7 +67,6 @@ def run_abkowitz(args) -> int:
 def run_nomoto(args) -> int:
     from models.identification.nomoto import METHODS, NomotoFit
     from models.testlog import read_log
-    from research.result import jsonable
     if args.method not in METHODS:
         raise ValueError(f"--method: {args.method!r} unknown; allowed: {', '.join(METHODS)}")
     train = read_log(args.train)
@@ -80,11 +81,7 @@ def run_nomoto(args) -> int:
         summary["validation_one_step_rms_deg"] = math.degrees(fit.heading_rms(valid, one_step=True))
     if args.out:
         write_outputs(fit, train, valid, summary, Path(args.out))
-    if args.json:
-        print(json.dumps(jsonable(summary), allow_nan=False))
-    else:
-        for key, value in summary.items():
-            print(f"{key:>30}: {value:.6g}" if isinstance(value, float) else f"{key:>30}: {value}")
+    emit(summary, args.json, width=30)
     return 0
 
 

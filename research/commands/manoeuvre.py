@@ -12,6 +12,8 @@ import math
 import tempfile
 from pathlib import Path
 
+from research.commands import emit
+
 
 def register(sub) -> None:
     p = sub.add_parser("manoeuvre", help="run a zigzag, turning-circle or pull-out test on a plant")
@@ -57,7 +59,6 @@ def make_manoeuvre(kind: str, plant, angle_deg: float | None, heading_deg: float
 
 def run(args) -> int:
     from research.registry import make_plant, plant_names
-    from research.result import jsonable
     if args.plant not in plant_names():
         raise ValueError(f"--plant: {args.plant!r} unknown; allowed: {', '.join(plant_names())}")
     if not (math.isfinite(args.noise_deg) and args.noise_deg >= 0):
@@ -78,11 +79,7 @@ def run(args) -> int:
                "duration_s": float(result.time[-1]), **figures}
     if args.kind == "zigzag":
         summary["heading_switch_deg"] = math.degrees(result.settings["heading_rad"])
-    if args.json:
-        print(json.dumps(jsonable(summary), allow_nan=False))
-    else:
-        for key, value in summary.items():
-            print(f"{key:>28}: {value:.6g}" if isinstance(value, float) else f"{key:>28}: {value}")
+    emit(summary, args.json, width=28)
     return 0
 
 

@@ -1,10 +1,11 @@
 """``shipgnc run SCENARIO [--controller NAME] [--json] [--out DIR] [--plot]``."""
 from __future__ import annotations
 
-import json
 import sys
 import tempfile
 from pathlib import Path
+
+from research.commands import emit
 
 
 def register(sub) -> None:
@@ -41,7 +42,6 @@ def prepare(args):
 
 def run(args) -> int:
     from research.metrics import summarize
-    from research.result import jsonable
     from research.simulator import simulate
     scenario, controller = prepare(args)
     result = simulate(scenario, controller, seed=args.seed)
@@ -49,11 +49,7 @@ def run(args) -> int:
     if args.out or args.plot:
         out = Path(args.out or "out")
         _write_outputs(result, out, plot=args.plot)
-    if args.json:
-        print(json.dumps(jsonable(metrics), allow_nan=False))
-    else:
-        for key, value in metrics.items():
-            print(f"{key:>28}: {value}")
+    emit(metrics, args.json)
     if not result.success:
         print(f"shipgnc run: {result.message}", file=sys.stderr)
         return 1
