@@ -113,7 +113,25 @@ class YawBiasObserver:
         return self.b
 
 
-class LTVMPC:
+class TrackingStateMixin:
+    """Per-run state both MPCs share: path tracker, speed loop, yaw-bias observer, sway filter.
+
+    Needs ``switch_radius_m``, ``h`` (s), ``model``, ``bias_gain``, ``rudder_max`` (rad) and
+    ``sway_filter_s`` (s) on the controller.
+    """
+
+    def reset_tracking(self, scenario, plant) -> None:
+        self.tracker = PathTracker(scenario.path, self.switch_radius_m)
+        self.speed = SpeedPI()
+        self.speed.reset(plant, self.h)
+        self.U_d = scenario.path.speed_mps
+        self.observer = YawBiasObserver(self.model, self.bias_gain)
+        self.observer.reset(self.h, self.rudder_max)
+        self.sway = LowPass(self.sway_filter_s, self.h)
+        self.last_cmd = 0.0
+
+
+class LTVMPC(TrackingStateMixin):
     """LTV-MPC path follower (``ltv-mpc``); see the module docstring.
 
     Parameters
@@ -237,14 +255,7 @@ class LTVMPC:
         self.domains = [ConflictDomain.around(o, half_diag + self.margin_m) for o in scenario.obstacles[:n_obs]]
         self.path = scenario.path
         self.segment = -1
-        self.tracker = PathTracker(scenario.path, self.switch_radius_m)
-        self.speed = SpeedPI()
-        self.speed.reset(plant, self.h)
-        self.U_d = scenario.path.speed_mps
-        self.observer = YawBiasObserver(self.model, self.bias_gain)
-        self.observer.reset(self.h, self.rudder_max)
-        self.sway = LowPass(self.sway_filter_s, self.h)
-        self.last_cmd = 0.0
+        self.reset_tracking(scenario, plant)
         self.plan_p = self.plan_r = None  # previous predicted psi~ (rad) and r (rad/s), length N+1
         self.plan_s = self.plan_y = None  # ... and along-track (m, segment frame) and y_e (m)
         self.plan_d = None

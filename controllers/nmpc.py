@@ -41,12 +41,10 @@ import time
 import casadi as ca
 import numpy as np
 
-from controllers.ltv_mpc import LowPass, YawBiasObserver, current_estimate, ellipse_matrix
-from controllers.smc import SpeedPI
+from controllers.ltv_mpc import TrackingStateMixin, current_estimate, ellipse_matrix
 from controllers.velocity_obstacle import ConflictDomain
 from models.base import rk4_map
 from models.nomoto import PAPER_NOMOTO, NomotoParams
-from research.path import PathTracker
 
 NZ = 5
 SOLVERS = ("ipopt", "fatrop", "sqpmethod")
@@ -144,7 +142,7 @@ def make_solver(name: str, nlp: dict, equality: list, max_iter: int, warm: bool,
     raise ValueError(f"solver {name!r} unknown; allowed: {', '.join(SOLVERS)}")
 
 
-class NMPC:
+class NMPC(TrackingStateMixin):
     """NMPC path follower with obstacle keep-out (``nmpc``); see the module docstring.
 
     Parameters
@@ -271,14 +269,7 @@ class NMPC:
             obs_par[:, j] = (*o.center_m, *ellipse_matrix(dom))
         self.obs_par = obs_par.ravel(order="F")
         self.path = scenario.path
-        self.tracker = PathTracker(scenario.path, self.switch_radius_m)
-        self.speed = SpeedPI()
-        self.speed.reset(plant, self.h)
-        self.U_d = scenario.path.speed_mps
-        self.observer = YawBiasObserver(self.model, self.bias_gain)
-        self.observer.reset(self.h, self.rudder_max)
-        self.sway = LowPass(self.sway_filter_s, self.h)
-        self.last_cmd = 0.0
+        self.reset_tracking(scenario, plant)
         self.sol_ = None  # previous successful (x, lam_x, lam_g)
         self.stats_ = []
 
