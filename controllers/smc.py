@@ -19,6 +19,9 @@ Choices where the paper is silent (ours):
 * Anti-windup: the integral of psi~ is frozen while the rudder command saturates and psi~ would
   drive it further (clamping).
 * Heading error psi~ = wrap(psi - psi_d) in [-pi, pi).
+* Optional (``reference_model=True``, off by default): psi_d passes through a critically damped
+  second-order reference model (omega 0.3 rad/s) whose rate is limited to 80 % of the design
+  model's full-rudder turning rate; then r_d and r_d_dot are the reference's.
 """
 from __future__ import annotations
 
@@ -36,7 +39,7 @@ class HeadingSMC:
 
     def __init__(self, model: NomotoParams = PAPER_NOMOTO, lam: float = 0.1, K_d: float = 0.4,
                  eta: float = 1.0, boundary_layer: float = 0.5, anti_windup: bool = True,
-                 integration_band_rad: float = math.inf, reference_model: bool = False,
+                 reference_model: bool = False,
                  reference_omega_rad_s: float = 0.3, reference_rate_fraction: float = 0.8):
         for name, v in (("lam", lam), ("K_d", K_d), ("eta", eta), ("boundary_layer", boundary_layer)):
             if not (math.isfinite(v) and v > 0):
@@ -44,14 +47,13 @@ class HeadingSMC:
         self.model = model
         self.lam, self.K_d, self.eta, self.phi = lam, K_d, eta, boundary_layer
         self.anti_windup = anti_windup
-        self.band = integration_band_rad
         self.use_reference = reference_model
         self.omega_ref = reference_omega_rad_s
         # never ask for more than this fraction of the design model's full-rudder turning rate
         self.rate_fraction = reference_rate_fraction
         self.params = {"T_s": model.T_s, "K_per_s": model.K_per_s, "n3_s2_per_rad2": model.n3_s2_per_rad2,
                        "n1": model.n1, "lam": lam, "K_d": K_d, "eta": eta, "boundary_layer": boundary_layer,
-                       "anti_windup": anti_windup, "integration_band_rad": integration_band_rad,
+                       "anti_windup": anti_windup,
                        "reference_model": reference_model, "reference_omega_rad_s": reference_omega_rad_s,
                        "reference_rate_fraction": reference_rate_fraction}
 
@@ -88,7 +90,7 @@ class HeadingSMC:
         delta = (m.T_s * sigma_dot + (m.n3_s2_per_rad2 * r * r + m.n1) * sigma
                  - self.K_d * s - self.eta * sat(s / self.phi)) / m.K_per_s
         saturated = abs(delta) >= self.rudder_max
-        if abs(err) < self.band and not (self.anti_windup and saturated and (delta > 0) == (err < 0)):
+        if not (self.anti_windup and saturated and (delta > 0) == (err < 0)):
             self.z += err * self.dt
         return delta, {"psi_err": err, "s": s, "int_psi_err": self.z, "delta_smc": delta, "psi_ref": psi_d,
                        "r_ref": r_d}

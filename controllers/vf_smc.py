@@ -7,7 +7,7 @@ from controllers.vector_field import VectorFieldGuidance
 from models.nomoto import PAPER_NOMOTO, NomotoParams
 from research.interfaces import Cascade
 
-_SMC_KEYS = ("lam", "K_d", "eta", "boundary_layer", "anti_windup", "integration_band_rad",
+_SMC_KEYS = ("lam", "K_d", "eta", "boundary_layer", "anti_windup",
              "reference_model", "reference_omega_rad_s", "reference_rate_fraction")
 _GUIDANCE_KEYS = ("delta_m", "theta_gain_per_m", "theta_offset", "drift_compensation", "switch_radius_m", "avoidance")
 

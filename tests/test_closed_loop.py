@@ -58,3 +58,15 @@ def test_rudder_chatter_is_bounded():
     late = res.time > res.time[-1] - 100.0
     tv_late = np.sum(np.abs(np.diff(res.series("delta")[late])))
     assert math.degrees(tv_late) < 20.0
+
+
+def test_reference_model_option_limits_the_desired_rate():
+    """With reference_model=True the heading reference never turns faster than 80 % of the
+    design model's full-rudder rate, and the ship still converges."""
+    from models.nomoto import PAPER_NOMOTO
+    sc = straight_scenario("nomoto", offset_m=5 * L, heading_deg=0.0, duration_s=420.0, length_m=600.0)
+    res = simulate(sc, make_controller("vf-smc", reference_model=True))
+    r_max = 0.8 * PAPER_NOMOTO.steady_rate(math.radians(35.0))
+    assert np.max(np.abs(res.info["r_ref"])) <= r_max + 1e-12
+    assert np.max(np.abs(res.info["r_ref"])) > 0.5 * r_max   # the limit is actually reached
+    assert abs(res.cross_track_m[-1]) < 0.05
