@@ -54,6 +54,7 @@ class Recorder:
 
 
 def stats_ms(seconds) -> tuple[float, float, float]:
+    """Median, p95 and max of a list of times (s), in ms."""
     ms = np.asarray(seconds, float) * 1e3
     ms = ms[np.isfinite(ms)]
     return float(np.median(ms)), float(np.percentile(ms, 95)), float(np.max(ms))

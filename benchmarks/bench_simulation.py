@@ -18,6 +18,7 @@ from research.simulator import simulate
 
 
 def reference_loop(scenario, controller, plant) -> np.ndarray:
+    """The obvious loop: controller, then solve_ivp over each control interval; returns the states."""
     h = scenario.simulation.control_period_s
     n = int(round(scenario.duration_s / h))
     x = plant.initial_state(*scenario.initial_position_m, scenario.initial_heading_rad, scenario.initial_speed_mps)

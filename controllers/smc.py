@@ -31,6 +31,7 @@ from models.nomoto import PAPER_NOMOTO, NomotoParams
 
 
 def sat(x: float) -> float:
+    """Saturation to [-1, 1], the boundary-layer replacement of sgn."""
     return -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
 
 

@@ -50,6 +50,7 @@ def linearised_nomoto(plant, speed_mps: float = 0.5) -> NomotoParams:
 
 
 def designs(quick: bool) -> dict[str, NomotoParams]:
+    """The Nomoto design models compared: identified, true linearised, the paper's."""
     plant = AbkowitzPlant()
     log = zigzag(plant, 20.0).to_log(heading_noise_rad=math.radians(0.03), seed=1)
     out = {"identified (shooting)": NomotoFit(method="shooting").fit(log).to_params()}

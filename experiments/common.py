@@ -17,6 +17,7 @@ WINDOW_AFTER_LAST_OBSTACLE_M = 15.0
 
 
 def run_builtin(name: str, controller: str = "vf-smc", **avoidance):
+    """Simulate a built-in scenario; raises if the run failed, so nothing failed is plotted."""
     sc = load_scenario(name)
     if avoidance:
         sc = sc.with_avoidance(**avoidance)

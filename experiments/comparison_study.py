@@ -129,6 +129,7 @@ def run(out_dir: Path, quick: bool = False) -> list[Path]:
 
 
 def plot(df, stem: Path) -> list[Path]:
+    """The study figure: RMS cross-track, minimum clearance and controller time per scenario."""
     from research.plotting import figure, save
     names = list(dict.fromkeys(df["scenario"]))
     fig, axes = figure(3, 1, size=(7.4, 7.6), sharex=True)

@@ -12,6 +12,7 @@ DELTA_M = 8.0
 
 
 def field(n: int = 25, half_width_m: float = 20.0):
+    """Grid (X, Y) in m and the vector-field course chi (rad) of eq. (11) on it."""
     xs = np.linspace(0.0, 40.0, n)
     ys = np.linspace(-half_width_m, half_width_m, n)
     X, Y = np.meshgrid(xs, ys)

@@ -19,6 +19,7 @@ def _grid(n):
 
 
 def figures_for(names, numbers, out_dir: Path) -> list[Path]:
+    """Trajectory, heading/speed and rudder/cross-track figures for the named scenarios."""
     runs = {n: run_builtin(n) for n in names}
     written = []
     for n, (_, res) in runs.items():

@@ -37,6 +37,7 @@ def tests(plant):
 
 
 def fit_rows(plant_name, logs, configs):
+    """Identify with each configuration and validate on every log; one table row each."""
     rows, fits = [], {}
     train = logs[0][1]
     for method, free in configs:

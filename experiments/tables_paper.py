@@ -16,6 +16,7 @@ PAPER_TABLE_2 = {"paper-multi-round": (34.075, 1.474), "paper-multi-rect": (34.5
 
 
 def table(names, published) -> pd.DataFrame:
+    """One row per scenario: ours beside the paper's published values."""
     rows = []
     for name in names:
         _, res = run_builtin(name)

@@ -27,6 +27,7 @@ class UsageError(ValueError):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The argparse parser with every subcommand of COMMAND_MODULES registered."""
     parser = argparse.ArgumentParser(prog="shipgnc", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     for name in COMMAND_MODULES:
@@ -41,6 +42,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``shipgnc`` script; returns the exit status (2 on bad input)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

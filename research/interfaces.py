@@ -22,6 +22,7 @@ Info = dict[str, float]
 
 @runtime_checkable
 class Controller(Protocol):
+    """A complete controller: observation -> (rudder, propeller) command and info."""
     name: str
 
     def reset(self, scenario, plant, seed: int | None = None) -> None: ...
@@ -31,6 +32,7 @@ class Controller(Protocol):
 
 @runtime_checkable
 class Guidance(Protocol):
+    """A guidance law: observation -> (psi_d rad, U_d m/s, info)."""
     def reset(self, scenario, plant, seed: int | None = None) -> None: ...
 
     def __call__(self, t: float, obs: Observation) -> tuple[float, float, Info]: ...
@@ -38,6 +40,7 @@ class Guidance(Protocol):
 
 @runtime_checkable
 class Autopilot(Protocol):
+    """An autopilot: observation and references -> (command, info)."""
     def reset(self, scenario, plant, seed: int | None = None) -> None: ...
 
     def __call__(self, t: float, obs: Observation, psi_d: float, U_d: float) -> tuple[tuple[float, float], Info]: ...

@@ -24,6 +24,7 @@ def rudder_rate_rad_s(result) -> np.ndarray:
 
 
 def rudder_total_variation_rad(result) -> float:
+    """Sum of absolute rudder changes between samples (rad)."""
     return float(np.sum(np.abs(np.diff(result.series("delta")))))
 
 

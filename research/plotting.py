@@ -17,6 +17,7 @@ STYLE = {
 
 
 def figure(nrows=1, ncols=1, size=(6.4, 3.6), **kw):
+    """A matplotlib figure and axes in the project style (constrained layout)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -55,6 +56,7 @@ def draw_obstacles(ax, scenario, with_sigma: bool = True) -> None:
 
 
 def draw_path(ax, scenario) -> None:
+    """The path polyline in East (horizontal) / North (vertical) axes."""
     wp = np.array(scenario.path.waypoints_m)
     ax.plot(wp[:, 1], wp[:, 0], "r-", lw=0.9, label="path")
 

@@ -36,20 +36,24 @@ CONTROLLER_DOCS: dict[str, str] = {
 
 
 def plant_names() -> tuple[str, ...]:
+    """Names of the registered plants."""
     return tuple(PLANTS)
 
 
 def controller_names() -> tuple[str, ...]:
+    """Names of the registered controllers."""
     return tuple(CONTROLLERS)
 
 
 def make_plant(name: str, **kwargs):
+    """A plant by registry name; keyword arguments go to its dataclass."""
     if name not in PLANTS:
         raise ValueError(f"plant {name!r} unknown; allowed: {', '.join(PLANTS)}")
     return PLANTS[name](**kwargs)
 
 
 def controller_factory(name: str) -> Callable[..., Any]:
+    """The factory function of a registered controller (imported on demand)."""
     if name not in CONTROLLERS:
         raise ValueError(f"controller {name!r} unknown; allowed: {', '.join(CONTROLLERS)}")
     module, func = CONTROLLERS[name].split(":")

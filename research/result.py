@@ -123,6 +123,7 @@ def _umask() -> int:
 
 
 def _jsonable(obj):
+    """Convert numpy values and containers to JSON-ready Python (non-finite -> None)."""
     if isinstance(obj, dict):
         return {str(k): _jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):

@@ -356,4 +356,5 @@ def load_scenario(ref: str | Path) -> Scenario:
 
 
 def builtin_scenarios() -> tuple[str, ...]:
+    """Names of the built-in scenarios (``research/scenarios/*.toml``)."""
     return tuple(sorted(p.stem for p in SCENARIO_DIR.glob("*.toml")))

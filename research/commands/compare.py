@@ -170,6 +170,7 @@ def _write(out: Path, scenarios, all_results, tables, summary) -> list[Path]:
 
 
 def compare(args) -> int:
+    """Handler of ``shipgnc compare``: every controller on each scenario, one table each."""
     from research.result import jsonable
     scenarios, controllers = prepare(args)
     all_results, all_rows, tables = {}, {}, {}

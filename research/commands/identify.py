@@ -65,6 +65,7 @@ def run_abkowitz(args) -> int:
 
 
 def run_nomoto(args) -> int:
+    """Handler of ``shipgnc identify nomoto``."""
     from models.identification.nomoto import METHODS, NomotoFit
     from models.testlog import read_log
     if args.method not in METHODS:
