@@ -126,13 +126,8 @@ def write_log(path: str | Path, log: TestLog, comment: str = "") -> Path:
 
 def read_log(path: str | Path, max_gap_factor: float = DEFAULT_MAX_GAP_FACTOR) -> TestLog:
     """Load and validate a CSV log (see the module docstring); raises ``ValueError``."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such log file")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise ValueError(f"{path}: not a UTF-8 text file") from None
+    from research.result import read_text_file
+    text = read_text_file(path, "log file")
     return parse_log(text, name=str(path), max_gap_factor=max_gap_factor)
 
 

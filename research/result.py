@@ -116,6 +116,17 @@ def atomic_write_text(path: Path, text: str) -> None:
         raise
 
 
+def read_text_file(path: str | Path, what: str) -> str:
+    """Text of a UTF-8 input file; FileNotFoundError / ValueError naming the path and ``what``."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such {what}")
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not a UTF-8 text file") from None
+
+
 def _umask() -> int:
     current = os.umask(0)
     os.umask(current)

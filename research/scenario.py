@@ -339,14 +339,13 @@ def load_scenario(ref: str | Path) -> Scenario:
     """Load a built-in scenario by name or a ``.toml`` file by path."""
     p = Path(ref)
     if p.suffix == ".toml" or p.exists():
-        if not p.is_file():
-            raise ScenarioError(f"{ref}: no such scenario file")
+        from research.result import read_text_file
         try:
-            data = tomllib.loads(p.read_text(encoding="utf-8"))
+            data = tomllib.loads(read_text_file(p, "scenario file"))
         except tomllib.TOMLDecodeError as exc:
             raise ScenarioError(f"{ref}: invalid TOML: {exc}") from None
-        except UnicodeDecodeError:
-            raise ScenarioError(f"{ref}: not a UTF-8 text file") from None
+        except (FileNotFoundError, ValueError) as exc:
+            raise ScenarioError(str(exc)) from None
         return parse_scenario(data, str(ref))
     builtin = SCENARIO_DIR / f"{ref}.toml"
     if not builtin.is_file():

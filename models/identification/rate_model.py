@@ -51,6 +51,15 @@ def rate_params_to_nomoto(theta, cov=None):
     return values, math.copysign(1.0, d), out_cov
 
 
+def _rk4_rate_step(f, psi, r, u, h):
+    """One RK4 step of (psi_dot = r, r_dot = f(r, u)) with ``u`` held; floats or arrays."""
+    k1 = f(r, u)
+    k2 = f(r + 0.5 * h * k1, u)
+    k3 = f(r + 0.5 * h * k2, u)
+    k4 = f(r + h * k3, u)
+    return psi + h * (r + (h / 6.0) * (k1 + k2 + k3)), r + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
 def simulate_rate_model(theta, t, delta, psi0: float, r0: float, substeps: int = 1) -> np.ndarray:
     """Free-run (psi, r) of the rate form with ZOH rudder, RK4 (numpy); returns (n, 2)."""
     a, b, c, d = theta
@@ -63,12 +72,7 @@ def simulate_rate_model(theta, t, delta, psi0: float, r0: float, substeps: int =
         h = (t[k + 1] - t[k]) / substeps
         u = delta[k]
         for _ in range(substeps):
-            k1 = f(r, u)
-            k2 = f(r + 0.5 * h * k1, u)
-            k3 = f(r + 0.5 * h * k2, u)
-            k4 = f(r + h * k3, u)
-            psi += h * (r + (h / 6.0) * (k1 + k2 + k3))
-            r += (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+            psi, r = _rk4_rate_step(f, psi, r, u, h)
         out[k + 1] = psi, r
     return out
 
@@ -97,12 +101,7 @@ def k_step_ahead(theta, t, delta, psi, r, steps: int = 1, substeps: int = 2) -> 
     for j in range(steps):
         u, hs = delta[j:j + n], h_all[j:j + n] / substeps
         for _ in range(substeps):
-            k1 = f(r_p, u)
-            k2 = f(r_p + 0.5 * hs * k1, u)
-            k3 = f(r_p + 0.5 * hs * k2, u)
-            k4 = f(r_p + hs * k3, u)
-            psi_p += hs * (r_p + (hs / 6.0) * (k1 + k2 + k3))
-            r_p += (hs / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+            psi_p, r_p = _rk4_rate_step(f, psi_p, r_p, u, hs)
     return psi_p
 
 

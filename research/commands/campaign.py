@@ -28,16 +28,11 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from research.campaigns import load_spec, run_campaign, summarize_campaign
-    from research.result import atomic_write_text, jsonable
+    from research.result import atomic_write_text, jsonable, read_text_file
     if args.workers < 1:
         raise ValueError(f"--workers: expected an integer >= 1, got {args.workers}")
     spec = Path(args.spec)
-    if not spec.is_file():
-        raise FileNotFoundError(f"{args.spec}: no such campaign spec")
-    try:
-        text = spec.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise ValueError(f"{args.spec}: not a UTF-8 text file") from None
+    text = read_text_file(spec, "campaign spec")
     cases = load_spec(text, str(spec))
     if args.dask is not None:
         backend = "dask"
