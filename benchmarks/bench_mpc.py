@@ -3,25 +3,28 @@
 In one run, for each distinct paper scenario (``paper-b``/``-d`` only differ from ``-a``/``-c`` in
 the VO gate, which no MPC uses):
 
-1. the closed loop with ``nmpc`` (N = 40, dt = 0.5 s, fatrop, warm start): per-step solve time
-   of every step of the window; every step's NLP parameter vector is recorded;
-2. the same closed loop with warm-started IPOPT (``solver="ipopt"``);
+1. the closed loop with ``nmpc`` as shipped (N = 40, dt = 0.5 s, fatrop, warm start, NLP
+   functions compiled to C and cached, zero-copy solver calls): per-step solve time of every
+   step of the window; every step's NLP parameter vector is recorded. The solver build time
+   (compile, or load from the cache) is reported separately: it is paid once, not per step;
+2. the same closed loop without a compiler (``jit=False``: CasADi's virtual machine), with
+   warm-started IPOPT and with CasADi's ``sqpmethod`` (qrqp QPs, eigenvalue-clipped Hessian);
 3. **cold IPOPT** on the *same* NLPs: the recorded parameter vectors, solved from the cold
-   roll-out guess with default IPOPT options (a fresh solve each step);
+   roll-out guess with default IPOPT options (a fresh solve each step), twice: as a plain
+   ``nlpsol`` called with NumPy arrays, and with the same compiled functions and buffer as ours
+   (the verdict uses the latter, so that the ratio is warm start + fatrop, not compilation);
 4. **do-mpc** (benchmark-only dependency) set up for the same model (the discrete RK4 map of
    :func:`controllers.nmpc.build_nlp`), horizon, cost, rudder bound, rudder-rate limit (as a
    nonlinear constraint on the augmented previous-rudder state) and soft keep-out ellipses (its
    ``soft_constraint`` slacks, linear penalty 1000), the per-stage path reference and the model
    parameters as time-varying parameters; ``make_step`` on the same recorded states, in order,
    so that do-mpc warm starts itself from its previous solution as a user would;
-5. the LTV-MPC closed loop (its own trajectory; cvxpy + OSQP);
-6. the same closed loop with CasADi's ``sqpmethod`` (qrqp QPs, eigenvalue-clipped Hessian), and
-   (full mode, first scenario) ours with the NLP functions JIT-compiled to C (``jit=True``).
+5. the LTV-MPC closed loop (its own trajectory; cvxpy + OSQP).
 
-Times are wall-clock per step: ``solver call`` for ours (``info['solve_time_s']``), the solver
-call for cold IPOPT, ``make_step`` for do-mpc (what a do-mpc user pays per step). The control
-period is 0.1 s: targets are median < 1 ms (1 %) and p95 < 5 ms (5 %), and >= 5x faster than
-cold IPOPT and do-mpc.
+Times are wall-clock per step: the solver call for ours (``info['solve_time_s']``) and for cold
+IPOPT, ``make_step`` for do-mpc (what a do-mpc user pays per step). The control period is 0.1 s:
+targets are median < 1 ms (1 %) and p95 < 5 ms (5 %), and >= 5x faster than cold IPOPT and
+do-mpc.
 """
 from __future__ import annotations
 
@@ -60,18 +63,26 @@ def stats_ms(seconds) -> tuple[float, float, float]:
     return float(np.median(ms)), float(np.percentile(ms, 95)), float(np.max(ms))
 
 
-def cold_ipopt_times(ctrl, params) -> tuple[list[float], int]:
-    """Solve each recorded NLP afresh with default IPOPT from the roll-out guess."""
-    from controllers.nmpc import NZ, make_solver
+def cold_ipopt_times(ctrl, params, compiled: bool) -> tuple[list[float], int]:
+    """Solve each recorded NLP afresh with default IPOPT from the roll-out guess.
+
+    ``compiled=False``: a plain ``nlpsol`` called with NumPy arrays (what a CasADi user writes);
+    ``compiled=True``: the same compiled, cached NLP functions and zero-copy buffer as ours, so
+    that the ratio measures warm start + fatrop, not the compilation.
+    """
+    from controllers.casadi_cache import cached_nlpsol
+    from controllers.nmpc import NZ, SolverBuffer, solver_options
     b = ctrl.built_
-    solver = make_solver("ipopt", b["nlp"], b["equality"], 3000, warm=False)
+    opts = solver_options("ipopt", b["equality"], 3000, warm=False)
+    solver, _ = cached_nlpsol("bench_cold_ipopt", "ipopt", b["nlp"], opts, jit=compiled)
+    call = SolverBuffer(solver) if compiled else solver
     times, fails = [], 0
     for p in params:
         w0, _ = ctrl.cold_guess(p[:NZ], p[NZ:NZ + 5])
         t0 = time.perf_counter()
-        solver(x0=w0, p=p, lbx=ctrl.lbx, ubx=ctrl.ubx, lbg=ctrl.lbg, ubg=ctrl.ubg)
+        call(x0=w0, p=p, lbx=ctrl.lbx, ubx=ctrl.ubx, lbg=ctrl.lbg, ubg=ctrl.ubg)
         times.append(time.perf_counter() - t0)
-        fails += not solver.stats()["success"]
+        fails += not call.stats()["success"]
     return times, fails
 
 
@@ -89,7 +100,7 @@ def build_do_mpc(ctrl, scenario, p0):
     d = model.set_variable("_u", "delta")
     path = model.set_variable("_tvp", "path", (4, 1))
     pm = model.set_variable("_tvp", "pm", (5, 1))
-    model.set_rhs("z", ctrl.built_["F"](z, d, pm))
+    model.set_rhs("z", ctrl.built_["F"](z, d, pm, ca.DM(ctrl.theta)))
     model.setup()
 
     def track(zz):
@@ -164,39 +175,40 @@ def main(quick: bool = False) -> str:
     h = 0.1
     rows = ["| scenario | solver | steps | median (ms) | p95 (ms) | max (ms) | failures | median vs ours |",
             "|---|---|---|---|---|---|---|---|"]
-    ratios = {"cold IPOPT": [], "do-mpc make_step": [], "IPOPT warm (ours)": [], "fatrop warm + jit (ours)": [],
-              "sqpmethod+qrqp warm (ours)": []}
-    ours_all = []
+    cold_c, cold_p, do_mpc = "cold IPOPT (compiled, buffered)", "cold IPOPT (plain nlpsol)", "do-mpc make_step"
+    ratios = {cold_c: [], cold_p: [], do_mpc: []}
+    ours_all, builds = [], []
     for name in names:
         sc = load_scenario(name)
         h = sc.simulation.control_period_s
         plant = make_plant(sc.plant)
         rec = Recorder(NMPC())
+        t0 = time.perf_counter()
+        rec.ctrl.reset(sc, plant)
+        builds.append(f"{name}: {rec.ctrl.built_['source']} in {time.perf_counter() - t0:.1f} s")
         res = simulate(sc, rec, plant, duration_s=window_s)
         ours = stats_ms(res.info["solve_time_s"][:-1])
         ours_all.extend(res.info["solve_time_s"][:-1])
         n = len(rec.params)
         fails = int(np.nansum(res.info["solve_failed"][:-1]))
-        rows.append(f"| {name} | **ours: fatrop, warm** | {n} | {ours[0]:.2f} | {ours[1]:.2f} | {ours[2]:.2f} | {fails} | 1.0x |")
-        warm = simulate(sc, NMPC(solver="ipopt"), plant, duration_s=window_s)
-        others = [("IPOPT warm (ours)", warm.info["solve_time_s"][:-1], int(np.nansum(warm.info["solve_failed"][:-1])))]
-        sqp = simulate(sc, NMPC(solver="sqpmethod"), plant, duration_s=window_s)
-        others.append(("sqpmethod+qrqp warm (ours)", sqp.info["solve_time_s"][:-1],
-                       int(np.nansum(sqp.info["solve_failed"][:-1]))))
-        if name == names[0] and not quick:  # compiled NLP functions: ~15 s to build, once
-            jit = simulate(sc, NMPC(jit=True), plant, duration_s=window_s)
-            others.append(("fatrop warm + jit (ours)", jit.info["solve_time_s"][:-1],
-                           int(np.nansum(jit.info["solve_failed"][:-1]))))
-        t_cold, f_cold = cold_ipopt_times(rec.ctrl, rec.params)
-        others.append(("cold IPOPT", t_cold, f_cold))
+        rows.append(f"| {name} | **ours: fatrop, warm, compiled** | {n} | {ours[0]:.2f} | {ours[1]:.2f} | {ours[2]:.2f} | "
+                    f"{fails} | 1.0x |")
+        others = []
+        for label, kw in (("ours without a compiler (VM)", {"jit": False}), ("IPOPT warm (ours)", {"solver": "ipopt"}),
+                          ("sqpmethod+qrqp warm (ours)", {"solver": "sqpmethod"})):
+            r = simulate(sc, NMPC(**kw), plant, duration_s=window_s)
+            others.append((label, r.info["solve_time_s"][:-1], int(np.nansum(r.info["solve_failed"][:-1]))))
+        for label, compiled in ((cold_c, True), (cold_p, False)):
+            others.append((label, *cold_ipopt_times(rec.ctrl, rec.params, compiled)))
         try:
             t_do, f_do, setup_s = do_mpc_times(rec.ctrl, sc, rec.params)
-            others.append(("do-mpc make_step", t_do, f_do))
+            others.append((do_mpc, t_do, f_do))
         except ImportError:
             rows.append(f"| {name} | do-mpc | - | not installed (`pip install do-mpc`) | | | | |")
         for label, times, f in others:
             s = stats_ms(times)
-            ratios[label].append(s[0] / ours[0])
+            if label in ratios:
+                ratios[label].append(s[0] / ours[0])
             rows.append(f"| {name} | {label} | {len(times)} | {s[0]:.2f} | {s[1]:.2f} | {s[2]:.2f} | {f} | {s[0] / ours[0]:.1f}x |")
         ltv = simulate(sc, LTVMPC(), plant, duration_s=window_s)
         s = stats_ms(ltv.info["solve_time_s"][:-1])
@@ -206,13 +218,17 @@ def main(quick: bool = False) -> str:
     med, p95, mx = stats_ms(ours_all)
     period_ms = h * 1e3
     verdict = lambda ok: "met" if ok else "MISSED"  # noqa: E731
-    rc = float(np.median(ratios["cold IPOPT"])) if ratios["cold IPOPT"] else math.nan
-    rd = float(np.median(ratios["do-mpc make_step"])) if ratios["do-mpc make_step"] else math.nan
-    rows += ["", f"All scenarios, ours (fatrop, warm, N = 40): median {med:.2f} ms, p95 {p95:.2f} ms, max {mx:.2f} ms "
-             f"per step = {100 * med / period_ms:.1f} % / {100 * p95 / period_ms:.1f} % of the {period_ms:.0f} ms period.",
+    ratio = {k: (float(np.median(v)) if v else math.nan) for k, v in ratios.items()}
+    ratio_min = {k: (float(np.min(v)) if v else math.nan) for k, v in ratios.items()}
+    rows += ["", f"All scenarios, ours (fatrop, warm, compiled, N = 40): median {med:.2f} ms, p95 {p95:.2f} ms, "
+             f"max {mx:.2f} ms per step = {100 * med / period_ms:.2f} % / {100 * p95 / period_ms:.1f} % of the "
+             f"{period_ms:.0f} ms period.",
              f"Targets: median < 1 % of the period: {verdict(med < 0.01 * period_ms)}; p95 < 5 %: "
-             f"{verdict(p95 < 0.05 * period_ms)}; >= 5x faster than cold IPOPT ({rc:.1f}x): {verdict(rc >= 5)}; "
-             f">= 5x faster than do-mpc ({rd:.1f}x): {verdict(rd >= 5)}.",
+             f"{verdict(p95 < 0.05 * period_ms)}; >= 5x faster than cold IPOPT with the same compiled functions "
+             f"({ratio[cold_c]:.1f}x median over scenarios, {ratio_min[cold_c]:.1f}x worst): {verdict(ratio[cold_c] >= 5)} "
+             f"(plain nlpsol: {ratio[cold_p]:.1f}x); >= 5x faster than do-mpc ({ratio[do_mpc]:.1f}x, "
+             f"{ratio_min[do_mpc]:.1f}x worst): {verdict(ratio[do_mpc] >= 5)}.",
+             "Solver build (once per horizon and number of obstacles, then loaded from the cache): " + "; ".join(builds) + ".",
              f"Window: first {window_s:g} s of each scenario (the obstacle passage starts within it); "
              "cold IPOPT and do-mpc solve the NLPs recorded along our closed loop."]
     return "\n".join(rows)

@@ -41,6 +41,7 @@ import time
 import casadi as ca
 import numpy as np
 
+from controllers.casadi_cache import cached_nlpsol
 from controllers.ltv_mpc import TrackingStateMixin, current_estimate, ellipse_matrix
 from controllers.velocity_obstacle import ConflictDomain
 from models.base import rk4_map
@@ -50,31 +51,51 @@ NZ = 5
 SOLVERS = ("ipopt", "fatrop", "sqpmethod")
 
 
-def build_nlp(model: NomotoParams, horizon: int, dt_s: float, n_obs: int, weights: tuple, rudder_max: float,
-              rate_max: float, slack_penalty: float) -> dict:
-    """Symbolic NLP of the module docstring: dict(nlp=..., sizes, equality flags)."""
-    N, nw = horizon, 1 + n_obs
-    qy, qchi, rd, rdd, tf = weights
+#: NLP parameters that are numbers of the problem, not of its structure: one compiled NLP serves
+#: every model, weight set and actuator (see controllers.casadi_cache)
+THETA_NAMES = ("K_per_s", "T_s", "n3_s2_per_rad2", "n1", "b0_rad_s", "q_cross", "q_course", "r_rudder",
+               "r_rudder_rate", "terminal_factor", "rudder_max_rad", "rudder_rate_max_rad_s", "slack_penalty",
+               "dt_s")
+
+
+def theta_vector(model: NomotoParams, weights: tuple, rudder_max: float, rate_max: float, slack_penalty: float,
+                 dt_s: float) -> np.ndarray:
+    """The values of :data:`THETA_NAMES`, in order."""
+    return np.array([model.K_per_s, model.T_s, model.n3_s2_per_rad2, model.n1, model.b0_rad_s, *weights,
+                     rudder_max, rate_max, slack_penalty, dt_s], float)
+
+
+def build_nlp(horizon: int, n_obs: int) -> dict:
+    """Symbolic NLP of the module docstring for N = ``horizon`` and ``n_obs`` keep-out ellipses.
+
+    Parameter vector p = (z0 (5), u, v, V_cx, V_cy, b^, the stage path (4 x (N+1), column-major),
+    the ellipses (5 x max(n_obs, 1)), theta (:data:`THETA_NAMES`)). Returns dict(nlp=..., equality
+    flags of g, nw inputs per stage, F = the RK4 map F(z, delta, pm, theta), layout offsets).
+    """
+    N, nw = horizon, 1 + (1 if n_obs else 0)  # rudder, and one keep-out slack shared by the ellipses
     zs, ws_ = ca.SX.sym("z", NZ), ca.SX.sym("d")
     pm = ca.SX.sym("pm", 5)  # u, v, V_cx, V_cy, b
+    th = ca.SX.sym("theta", len(THETA_NAMES))
+    K, T, n3, n1, b0, qy, qchi, rd, rdd, tf, rudder_max, rate_max, rho, dt = (th[i] for i in range(len(THETA_NAMES)))
     U, V, vcx, vcy, b = pm[0], pm[1], pm[2], pm[3], pm[4]
 
     def f(z, d):
         psi, r = z[2], z[3]
-        rdot = (model.K_per_s * d + model.b0_rad_s + b - model.n3_s2_per_rad2 * r ** 3 - model.n1 * r) / model.T_s
+        rdot = (K * d + b0 + b - n3 * r ** 3 - n1 * r) / T
         return ca.vertcat(U * ca.cos(psi) - V * ca.sin(psi) + vcx, U * ca.sin(psi) + V * ca.cos(psi) + vcy,
                           r, rdot, 0.0)
 
-    zn = rk4_map(f, zs, ws_, dt_s, 1)
+    zn = rk4_map(f, zs, ws_, dt, 1)
     zn[4] = ws_
-    F = ca.Function("F", [zs, ws_, pm], [zn])
+    F = ca.Function("F", [zs, ws_, pm, th], [zn])
     p_init = ca.SX.sym("z0", NZ)
     p_path = ca.SX.sym("path", 4, N + 1)       # x_k, y_k, cos gamma, sin gamma per stage
     p_obs = ca.SX.sym("obs", 5, max(n_obs, 1))  # c_x, c_y, m11, m12, m22
-    params = ca.vertcat(p_init, pm, ca.vec(p_path), ca.vec(p_obs))
-    w, g, eq, J = [], [], [], 0
+    params = ca.vertcat(p_init, pm, ca.vec(p_path), ca.vec(p_obs), th)
+    g, eq, J = [], [], 0
     Z = [ca.SX.sym(f"z{k}", NZ) for k in range(N + 1)]
     W = [ca.SX.sym(f"w{k}", nw) for k in range(N)]
+    w = []
 
     def stage_track(z, k):
         px, py, cg, sg = p_path[0, k], p_path[1, k], p_path[2, k], p_path[3, k]
@@ -91,33 +112,32 @@ def build_nlp(model: NomotoParams, horizon: int, dt_s: float, n_obs: int, weight
         if k == 0:
             g.append(z - p_init)
             eq += [True] * NZ
-        g.append(Z[k + 1] - F(z, d, pm))
+        g.append(Z[k + 1] - F(z, d, pm, th))
         eq += [True] * NZ
         g.append(d - z[4])
         eq.append(False)
         for j in range(n_obs):
             dx, dy = z[0] - p_obs[0, j], z[1] - p_obs[1, j]
             q = p_obs[2, j] * dx * dx + 2 * p_obs[3, j] * dx * dy + p_obs[4, j] * dy * dy
-            g.append(ca.sqrt(q + 1e-9) - 1.0 + wk[1 + j])
+            g.append(ca.sqrt(q + 1e-9) - 1.0 + wk[1])
             eq.append(False)
-            J += slack_penalty * wk[1 + j]
+        if n_obs:
+            J += rho * wk[1]
         J += (stage_track(z, k) if k > 0 else 0) + rd * (d / rudder_max) ** 2 \
-            + rdd * ((d - z[4]) / (rate_max * dt_s)) ** 2
+            + rdd * ((d - z[4]) / (rate_max * dt)) ** 2
     w.append(Z[N])
     J += tf * stage_track(Z[N], N)
     return {"nlp": {"x": ca.vertcat(*w), "p": params, "f": J, "g": ca.vertcat(*g)}, "equality": eq,
             "nw": nw, "F": F}
 
 
-def make_solver(name: str, nlp: dict, equality: list, max_iter: int, warm: bool, tol: float = 1e-6,
-                warm_mu_init: float = 1e-3, jit: bool = False):
-    """CasADi nlpsol for ``name`` with quiet, warm-start friendly options.
+def solver_options(name: str, equality: list, max_iter: int, warm: bool, tol: float = 1e-6,
+                   warm_mu_init: float = 1e-3) -> dict:
+    """Quiet, warm-start friendly nlpsol options for ``name`` ("ipopt", "fatrop", "sqpmethod").
 
     ``tol``: convergence tolerance; ``warm_mu_init``: initial barrier parameter of the
-    interior-point solvers when warm started (a small one keeps a good guess good); ``jit``:
-    compile the NLP functions to C with the system compiler (about 15 s per solver, -O1).
+    interior-point solvers when warm started (a small one keeps a good guess good).
     """
-    jit_opts = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}} if jit else {}
     if name == "ipopt":
         opts = {"ipopt": {"print_level": 0, "sb": "yes", "max_iter": max_iter, "tol": tol,
                           "acceptable_tol": 1e-4, "acceptable_iter": 5},
@@ -126,20 +146,63 @@ def make_solver(name: str, nlp: dict, equality: list, max_iter: int, warm: bool,
             opts["ipopt"].update({"warm_start_init_point": "yes", "warm_start_bound_push": 1e-6,
                                   "warm_start_mult_bound_push": 1e-6, "warm_start_slack_bound_push": 1e-6,
                                   "mu_init": warm_mu_init})
-        return ca.nlpsol("nmpc", "ipopt", nlp, {**opts, **jit_opts})
+        return opts
     if name == "fatrop":
-        opts = {"structure_detection": "auto", "equality": equality, "print_time": False,
-                "error_on_fail": False, "calc_lam_p": False, "fatrop": {"print_level": 0, "max_iter": max_iter, "tol": tol}}
+        opts = {"structure_detection": "auto", "equality": list(equality), "print_time": False,
+                "error_on_fail": False, "calc_lam_p": False,
+                "fatrop": {"print_level": 0, "max_iter": max_iter, "tol": tol}}
         if warm:
             opts["fatrop"].update({"mu_init": warm_mu_init, "bound_push": 1e-4})
-        return ca.nlpsol("nmpc", "fatrop", nlp, {**opts, **jit_opts})
+        return opts
     if name == "sqpmethod":
-        opts = {"qpsol": "qrqp", "print_header": False, "print_iteration": False, "print_status": False,
+        return {"qpsol": "qrqp", "print_header": False, "print_iteration": False, "print_status": False,
                 "print_time": False, "error_on_fail": False, "calc_lam_p": False, "max_iter": max_iter,
                 "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False},
                 "convexify_strategy": "eigen-clip", "tol_pr": tol, "tol_du": tol}
-        return ca.nlpsol("nmpc", "sqpmethod", nlp, {**opts, **jit_opts})
     raise ValueError(f"solver {name!r} unknown; allowed: {', '.join(SOLVERS)}")
+
+
+def make_solver(name: str, nlp: dict, equality: list, max_iter: int, warm: bool, tol: float = 1e-6,
+                warm_mu_init: float = 1e-3, jit: bool | str = False) -> ca.Function:
+    """CasADi nlpsol ``name`` with :func:`solver_options`; ``jit`` as in
+    :func:`controllers.casadi_cache.cached_nlpsol` (compiled once per problem, cached on disk)."""
+    opts = solver_options(name, equality, max_iter, warm, tol, warm_mu_init)
+    return cached_nlpsol("nmpc_" + name, name, nlp, opts, jit)[0]
+
+
+class SolverBuffer:
+    """Zero-copy calls of an nlpsol through CasADi's FunctionBuffer.
+
+    Converting the eight NumPy inputs to CasADi matrices and the six outputs back costs about
+    0.3-0.4 ms per call for this NLP (a third of the solve); here the inputs and outputs are
+    NumPy arrays bound once (``self.inp[name]``, ``self.out[name]``) and a call only runs the
+    solver on them.
+    """
+
+    def __init__(self, solver: ca.Function):
+        self.solver = solver
+        self.buf, self._eval = solver.buffer()
+        self.inp = {n: np.zeros(solver.nnz_in(i)) for i, n in enumerate(solver.name_in())}
+        self.out = {n: np.zeros(solver.nnz_out(i)) for i, n in enumerate(solver.name_out())}
+        for i, n in enumerate(solver.name_in()):
+            self.buf.set_arg(i, memoryview(self.inp[n]))
+        for i, n in enumerate(solver.name_out()):
+            self.buf.set_res(i, memoryview(self.out[n]))
+
+    def __call__(self, **inputs) -> dict:
+        """Copy ``inputs`` (missing: zeros) into the bound arrays, solve; outputs in ``self.out``."""
+        for n, arr in self.inp.items():
+            v = inputs.get(n)
+            if v is None:
+                arr.fill(0.0)
+            else:
+                arr[:] = v
+        self._eval()
+        return self.out
+
+    def stats(self) -> dict:
+        """Solver statistics of the last buffered call (``success``, ``iter_count``, timings)."""
+        return self.buf.stats()
 
 
 class NMPC(TrackingStateMixin):
@@ -166,8 +229,13 @@ class NMPC(TrackingStateMixin):
         Iteration limit per solve; reaching it counts as a failure.
     tol, warm_mu_init : float
         Solver tolerance and the initial barrier parameter of warm-started solves.
-    jit : bool
-        Compile the NLP functions to C (faster per step, ~15 s to build; off by default).
+    jit : bool or "auto"
+        Compile the NLP functions to C and cache the compiled solver on disk
+        (:mod:`controllers.casadi_cache`): about 10 s the first time for a given horizon and
+        number of obstacles (the model, weights, limits and dt_s are NLP parameters, so they
+        share the entry), a ~0.1 s load afterwards, about half the solve time per step.
+        "auto" (default): compile if a C compiler is found, else the virtual machine;
+        True: require a compiler; False: never compile.
     warm_start : bool
         Use the shifted previous solution (False: cold start from a roll-out, every step).
     model : NomotoParams
@@ -181,7 +249,7 @@ class NMPC(TrackingStateMixin):
                  terminal_factor: float = 5.0, margin_m: float = 0.5, slack_penalty: float = 1000.0,
                  max_iter: int = 100, warm_start: bool = True, model: NomotoParams | dict = PAPER_NOMOTO,
                  bias_gain: float = 0.3, sway_filter_s: float = 0.0, switch_radius_m: float = 0.0,
-                 tol: float = 1e-4, warm_mu_init: float = 1e-4, jit: bool = False):
+                 tol: float = 1e-3, warm_mu_init: float = 1e-4, jit: bool | str = "auto"):
         if isinstance(model, dict):
             model = NomotoParams(**model)
         if not (math.isfinite(sway_filter_s) and sway_filter_s >= 0.0):
@@ -190,7 +258,9 @@ class NMPC(TrackingStateMixin):
         for key, v in (("tol", tol), ("warm_mu_init", warm_mu_init)):
             if not (math.isfinite(v) and 0.0 < v < 1.0):
                 raise ValueError(f"{key} must be in (0, 1), got {v!r}")
-        self.tol, self.warm_mu_init, self.jit = tol, warm_mu_init, bool(jit)
+        if jit not in (True, False, "auto"):
+            raise ValueError(f"jit must be true, false or \"auto\", got {jit!r}")
+        self.tol, self.warm_mu_init, self.jit = tol, warm_mu_init, jit
         if solver not in SOLVERS:
             raise ValueError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
         if not (isinstance(horizon, int) and 2 <= horizon <= 400):
@@ -212,7 +282,7 @@ class NMPC(TrackingStateMixin):
                        "q_course": q_course, "r_rudder": r_rudder, "r_rudder_rate": r_rudder_rate,
                        "terminal_factor": terminal_factor, "margin_m": margin_m,
                        "slack_penalty": slack_penalty, "max_iter": max_iter, "warm_start": warm_start,
-                       "tol": tol, "warm_mu_init": warm_mu_init, "jit": bool(jit),
+                       "tol": tol, "warm_mu_init": warm_mu_init, "jit": jit,
                        "bias_gain": bias_gain, "sway_filter_s": sway_filter_s, "control_model": "nomoto+kinematics",
                        "model": {"T_s": model.T_s, "K_per_s": model.K_per_s,
                                  "n3_s2_per_rad2": model.n3_s2_per_rad2, "n1": model.n1}}
@@ -226,21 +296,25 @@ class NMPC(TrackingStateMixin):
         self.h = scenario.simulation.control_period_s
         self.rudder_max, self.rate_max = act.rudder_max_rad, act.rudder_rate_max_rad_s
         n_obs = len(scenario.obstacles)
-        key = (n_obs, self.rudder_max, self.rate_max)
-        if key not in self._cache:  # the NLP and solver are built once per structure
-            built = build_nlp(self.model, self.horizon, self.dt_s, n_obs, self.weights, self.rudder_max,
-                              self.rate_max, self.slack_penalty)
-            built["solver"] = make_solver(self.solver_name, built["nlp"], built["equality"], self.max_iter,
-                                          self.warm_start, self.tol, self.warm_mu_init, self.jit)
+        if n_obs not in self._cache:  # the NLP and solver are built once per structure
+            built = build_nlp(self.horizon, n_obs)
+            opts = solver_options(self.solver_name, built["equality"], self.max_iter, self.warm_start, self.tol,
+                                  self.warm_mu_init)
+            solver, built["source"] = cached_nlpsol("nmpc_" + self.solver_name, self.solver_name, built["nlp"],
+                                                    opts, self.jit)
+            built["solver"] = SolverBuffer(solver)
             # IPOPT's warm-start options need multipliers: its first step starts cold (fatrop's
             # small mu_init converges from the roll-out guess, so one fatrop solver does both)
-            built["cold"] = (make_solver(self.solver_name, built["nlp"], built["equality"], self.max_iter, False,
-                                         self.tol, jit=self.jit)
-                             if self.warm_start and self.solver_name == "ipopt" else built["solver"])
+            if self.warm_start and self.solver_name == "ipopt":
+                cold_opts = solver_options(self.solver_name, built["equality"], self.max_iter, False, self.tol)
+                built["cold"] = SolverBuffer(cached_nlpsol("nmpc_ipopt_cold", "ipopt", built["nlp"], cold_opts,
+                                                           self.jit)[0])
+            else:
+                built["cold"] = built["solver"]
             built["ng"] = int(built["nlp"]["g"].shape[0])
             built["nx"] = int(built["nlp"]["x"].shape[0])
-            self._cache[key] = built
-        self.built_ = b = self._cache[key]
+            self._cache[n_obs] = built
+        self.built_ = b = self._cache[n_obs]
         self.solver_, self.cold_solver_ = b["solver"], b["cold"]
         N, nw = self.horizon, b["nw"]
         stride = NZ + nw
@@ -248,7 +322,7 @@ class NMPC(TrackingStateMixin):
         self._id = np.arange(N) * stride + NZ
         lbx, ubx = np.full(b["nx"], -np.inf), np.full(b["nx"], np.inf)
         lbx[self._id], ubx[self._id] = -self.rudder_max, self.rudder_max
-        for j in range(n_obs):
+        for j in range(nw - 1):
             lbx[self._id + 1 + j] = 0.0
         self.lbx, self.ubx = lbx, ubx
         lbg, ubg = np.zeros(b["ng"]), np.zeros(b["ng"])
@@ -268,6 +342,8 @@ class NMPC(TrackingStateMixin):
             dom = ConflictDomain.around(o, hull_half_diag + self.margin_m)
             obs_par[:, j] = (*o.center_m, *ellipse_matrix(dom))
         self.obs_par = obs_par.ravel(order="F")
+        self.theta = theta_vector(self.model, self.weights, self.rudder_max, self.rate_max, self.slack_penalty,
+                                  self.dt_s)
         self.path = scenario.path
         self.reset_tracking(scenario, plant)
         self.sol_ = None  # previous successful (x, lam_x, lam_g)
@@ -279,7 +355,7 @@ class NMPC(TrackingStateMixin):
         zs = np.zeros((self.horizon + 1, NZ))
         zs[0] = z0
         for k in range(self.horizon):
-            zs[k + 1] = np.asarray(F(zs[k], z0[4], pm)).ravel()
+            zs[k + 1] = np.asarray(F(zs[k], z0[4], pm, self.theta)).ravel()
         return zs
 
     def _stage_path(self, zs: np.ndarray, k0: int) -> np.ndarray:
@@ -326,24 +402,23 @@ class NMPC(TrackingStateMixin):
         pm = np.array([max(obs.u, 0.05), self.sway.update(obs.v), vcx, vcy, b_hat])
         z0 = np.array([obs.x, obs.y, obs.psi, obs.r, self.last_cmd])
         w0, lam_x, lam_g, zs = self._guess(z0, pm)
-        p = np.concatenate([z0, pm, self._stage_path(zs, seg), self.obs_par])
+        p = np.concatenate([z0, pm, self._stage_path(zs, seg), self.obs_par, self.theta])
         self.last_p_ = p  # the parameter vector of this step's NLP (benchmarks replay it)
-        args = {"x0": w0, "p": p, "lbx": self.lbx, "ubx": self.ubx, "lbg": self.lbg, "ubg": self.ubg}
-        if lam_x is not None:
-            args["lam_x0"], args["lam_g0"] = lam_x, lam_g
         solver = self.solver_ if lam_x is not None else self.cold_solver_
         ts = time.perf_counter()
         try:
-            sol = solver(**args)
+            sol = solver(x0=w0, p=p, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg, lam_x0=lam_x,
+                         lam_g0=lam_g)
+            solve_s = time.perf_counter() - ts
             stats = solver.stats()
-            ok = bool(stats.get("success", False))
+            ok = solver.buf.ret() == 0 and bool(stats.get("success", False))
             iters = float(stats.get("iter_count", np.nan))
         except RuntimeError:
+            solve_s = time.perf_counter() - ts
             ok, iters, sol = False, float("nan"), None
-        solve_s = time.perf_counter() - ts
-        x = np.asarray(sol["x"]).ravel() if sol is not None else None
+        x = sol["x"].copy() if sol is not None else None
         if ok and np.all(np.isfinite(x)):
-            self.sol_ = (x, np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
+            self.sol_ = (x, sol["lam_x"].copy(), sol["lam_g"].copy())
             delta, failed = float(x[self._id[0]]), 0.0
             self._plan_age = 0
         else:
