@@ -138,3 +138,34 @@ def cached_nlpsol(name: str, plugin: str, nlp: dict, opts: dict, jit: bool | str
                                                       "compile_s": round(time.perf_counter() - t0, 2)}) + "\n")
         os.replace(tmp, marker)
         return solver, "compiled"
+
+
+def cache_entries() -> list[dict]:
+    """Complete entries of the solver cache: name, key, path, size (bytes) and build record."""
+    root = cache_dir() / "nlpsol"
+    out = []
+    for marker in sorted(root.glob("*/solver.casadi")) if root.is_dir() else []:
+        entry = marker.parent
+        name, _, key = entry.name.rpartition("-")
+        try:
+            build = json.loads((entry / "build.json").read_text())
+        except (OSError, ValueError):
+            build = {}
+        out.append({"name": name, "key": key, "path": str(entry),
+                    "size_bytes": sum(f.stat().st_size for f in entry.iterdir() if f.is_file()), **build})
+    return out
+
+
+def clear_cache() -> int:
+    """Delete every solver-cache entry (and lock file); returns the number of entries removed."""
+    root = cache_dir() / "nlpsol"
+    if not root.is_dir():
+        return 0
+    n = 0
+    for path in root.iterdir():
+        if path.is_dir():
+            shutil.rmtree(path, ignore_errors=True)
+            n += 1
+        else:
+            path.unlink(missing_ok=True)
+    return n

@@ -51,6 +51,12 @@ SCALE_Y_M, SCALE_PSI_RAD, SCALE_R_RAD_S = 1.0, 0.5, 0.05
 #: rows of the stage-coefficient Parameter: Ad entries, Bd entries, offsets, course-rate terms
 COEFFICIENTS = ("a_yp", "a_yr", "a_pr", "a_rr", "b_p", "b_r", "c_y", "c_p", "c_r", "v_p", "v_c", "a_sp", "c_s")
 SCALE_S_M = 10.0
+#: OSQP settings of every solve (override per controller with ``osqp_settings``). The variables
+#: are scaled to O(1) (the rudder in units of its limit), so 1e-3 is 0.035 deg of rudder; 1e-3
+#: rather than 1e-4 halves the iterations with a keep-out active (median 100 -> 50, p95 ~900 ->
+#: ~220 on the paper scenarios) for a min-clearance change below 1 cm; termination checked every
+#: 5 iterations instead of 25 stops easy solves at 10-15 instead of 25.
+OSQP_SETTINGS = {"eps_abs": 1e-3, "eps_rel": 1e-3, "max_iter": 4000, "adaptive_rho": True, "check_termination": 5}
 
 
 def ellipse_matrix(domain) -> tuple[float, float, float]:
@@ -156,6 +162,8 @@ class LTVMPC(TrackingStateMixin):
         Keep-out margin beyond obstacle + hull half-diagonal (m); L1 penalty on the slacks.
     switch_radius_m : float
         Waypoint switching distance before a segment end (m).
+    osqp_settings : dict
+        Overrides of :data:`OSQP_SETTINGS` passed to OSQP (e.g. ``{"eps_abs": 1e-5}``).
     """
 
     name = "ltv-mpc"
@@ -165,7 +173,7 @@ class LTVMPC(TrackingStateMixin):
                  terminal_factor: float = 5.0, model: NomotoParams | dict = PAPER_NOMOTO,
                  bias_gain: float = 0.3, sway_filter_s: float = 0.0, solver: str = "OSQP",
                  switch_radius_m: float = 0.0, avoid_obstacles: bool = True, margin_m: float = 0.5,
-                 slack_penalty: float = 100.0):
+                 slack_penalty: float = 100.0, osqp_settings: dict | None = None):
         if isinstance(model, dict):
             model = NomotoParams(**model)
         if not (math.isfinite(sway_filter_s) and sway_filter_s >= 0.0):
@@ -188,10 +196,11 @@ class LTVMPC(TrackingStateMixin):
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"{key} must be finite and >= 0, got {v!r}")
         self.avoid_obstacles, self.margin_m, self.slack_penalty = bool(avoid_obstacles), margin_m, slack_penalty
+        self.osqp_settings = {**OSQP_SETTINGS, **(osqp_settings or {})}
         self.params = {"horizon": horizon, "dt_s": dt_s, "q_cross": q_cross, "q_course": q_course,
                        "q_rate": q_rate, "r_rudder": r_rudder, "r_rudder_rate": r_rudder_rate,
                        "terminal_factor": terminal_factor, "bias_gain": bias_gain, "sway_filter_s": sway_filter_s, "solver": solver,
-                       "avoid_obstacles": bool(avoid_obstacles), "margin_m": margin_m, "slack_penalty": slack_penalty,
+                       "avoid_obstacles": bool(avoid_obstacles), "margin_m": margin_m, "slack_penalty": slack_penalty, "osqp_settings": dict(self.osqp_settings),
                        "model": {"T_s": model.T_s, "K_per_s": model.K_per_s,
                                  "n3_s2_per_rad2": model.n3_s2_per_rad2, "n1": model.n1}}
         self._problems: dict = {}
@@ -355,8 +364,7 @@ class LTVMPC(TrackingStateMixin):
                 if self.solver == "OSQP":
                     # the first solve after reset sets OSQP up afresh: a reused controller must not
                     # warm start from its previous run (bit-identical results for the same scenario)
-                    self.problem_.solve(solver="OSQP", warm_start=not self._fresh, eps_abs=1e-4, eps_rel=1e-4,
-                                        max_iter=4000, adaptive_rho=True)
+                    self.problem_.solve(solver="OSQP", warm_start=not self._fresh, **self.osqp_settings)
                 else:
                     self.problem_.solve(solver="CLARABEL")
             ok = self.problem_.status in ("optimal", "optimal_inaccurate")

@@ -12,22 +12,25 @@ the paper's -beta does in eq. 11), b^ the yaw-bias estimate of
 :class:`controllers.ltv_mpc.YawBiasObserver` (offset-free tracking despite the mismatch with the
 course-unstable tanker-model) and ``delta_prev`` an augmented state carrying the previous rudder
 command so that the rudder-rate limit is a constraint of a single stage (required by fatrop's
-stage structure). State z = (x, y, psi, r, delta_prev), input w = (delta, s_1..s_M): the rudder
-and one L1 slack per obstacle.
+stage structure). State z = (x, y, psi, r, delta_prev), input w = (delta, s): the rudder and
+one keep-out slack per stage, shared by the ellipses (two inputs whatever the obstacle count).
 
     min  sum_k  q_y y_e,k^2 + q_chi (1 - cos chi~_k) + r_d (delta_k/dmax)^2 + r_dd (ddelta_k/(rate dt))^2
-                + rho sum_j s_kj                    (exact penalty: s = 0 whenever feasible)
+                + rho s_k                           (exact penalty: s = 0 whenever feasible)
     s.t. z_{k+1} = RK4(z_k, delta_k),  z_0 = z_meas, |delta_k| <= dmax,
          |delta_k - delta_prev,k| <= rate dt_k  (dt_0 = control period),
-         || E_j (p_k - c_j) || - 1 >= -s_kj,  s_kj >= 0          (keep-out ellipse j)
+         || E_j (p_k - c_j) || - 1 >= -s_k,  s_k >= 0           (every keep-out ellipse j)
 
 with y_e,k the cross-track error (eq. 3) to the segment predicted for stage k and chi~ the
 course error (cos chi~ from the ground velocity, so no angle wrapping). The keep-out ellipse of
 obstacle j is its conflict position (:class:`controllers.velocity_obstacle.ConflictDomain`, the
 obstacle grown by the hull half-diagonal and a margin), the same region the VO gate of the
-paper's stack uses. The NLP is built once (cached on the controller by its structure) and each
-step only updates the parameter vector and the warm start (previous primal-dual solution,
-shifted by one control period). A failed solve (solver status not success, or an exception)
+paper's stack uses. The NLP is built once (cached on the controller by its structure: horizon
+and number of obstacles; the model, weights, limits and dt are parameters) and each step only
+updates the parameter vector and the warm start (previous primal-dual solution, shifted by one
+control period). Its functions are compiled to C once per structure and cached on disk
+(:mod:`controllers.casadi_cache`), and the solver is called on bound NumPy buffers
+(:class:`SolverBuffer`). A failed solve (solver status not success, or an exception)
 applies the previous plan shifted by one period and is counted in ``info['solve_failed']``.
 
 Solvers: ``"ipopt"`` (warm-started interior point), ``"fatrop"`` (structure-exploiting IP,
@@ -289,7 +292,11 @@ class NMPC(TrackingStateMixin):
         self._cache: dict = {}
 
     def describe(self) -> dict:
-        return {"name": self.name, **self.params}
+        """Parameters; after a reset also how the NLP functions ran ("compiled" or "vm")."""
+        out = {"name": self.name, **self.params}
+        if hasattr(self, "built_"):
+            out["nlp_functions"] = "vm" if self.built_["source"] == "vm" else "compiled"
+        return out
 
     def reset(self, scenario, plant, seed=None) -> None:
         act = plant.actuators

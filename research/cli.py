@@ -19,6 +19,7 @@ COMMAND_MODULES = (
     "research.commands.identify",
     "research.commands.analyze",
     "research.commands.campaign",
+    "research.commands.cache",
 )
 
 

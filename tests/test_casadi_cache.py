@@ -137,3 +137,22 @@ def test_cache_dir_follows_the_environment(monkeypatch, tmp_path):
     monkeypatch.delenv("SHIPGNC_CACHE_DIR")
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
     assert cc.cache_dir() == tmp_path / "xdg" / "shipgnc"
+
+
+@needs_cc
+def test_cache_command_lists_and_clears_entries(tmp_path, monkeypatch, capsys):
+    from research.cli import main
+    monkeypatch.setenv("SHIPGNC_CACHE_DIR", str(tmp_path))
+    built, opts, _ = problem()
+    cc.cached_nlpsol("t", "fatrop", built["nlp"], opts, jit=True)
+    assert main(["cache", "--json"]) == 0
+    import json
+    listing = json.loads(capsys.readouterr().out)
+    assert listing["cache_dir"] == str(tmp_path)
+    assert [e["name"] for e in listing["entries"]] == ["t"]
+    assert listing["entries"][0]["size_bytes"] > 0 and listing["entries"][0]["compile_s"] >= 0
+    assert main(["cache", "--clear"]) == 0
+    assert "removed 1 entry" in capsys.readouterr().out
+    assert cc.cache_entries() == []
+    _, source = cc.cached_nlpsol("t", "fatrop", built["nlp"], opts, jit=True)
+    assert source == "compiled"  # rebuilt on demand
