@@ -156,3 +156,25 @@ def test_cache_command_lists_and_clears_entries(tmp_path, monkeypatch, capsys):
     assert cc.cache_entries() == []
     _, source = cc.cached_nlpsol("t", "fatrop", built["nlp"], opts, jit=True)
     assert source == "compiled"  # rebuilt on demand
+
+
+@needs_cc
+def test_concurrent_processes_compile_once(tmp_path):
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+    script = ("import sys; sys.path.insert(0, {root!r}); sys.path.insert(0, {tests!r})\n"
+              "from test_casadi_cache import problem\n"
+              "import controllers.casadi_cache as cc\n"
+              "built, opts, _ = problem()\n"
+              "print(cc.cached_nlpsol('t', 'fatrop', built['nlp'], opts, jit=True)[1])\n")
+    root = str(Path(__file__).resolve().parents[1])
+    code = script.format(root=root, tests=str(Path(__file__).resolve().parent))
+    env = {**os.environ, "SHIPGNC_CACHE_DIR": str(tmp_path)}
+    procs = [subprocess.Popen([sys.executable, "-c", code], env=env, cwd=tmp_path, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    outs = [p.communicate(timeout=300) for p in procs]
+    assert all(p.returncode == 0 for p in procs), [o[1][-500:] for o in outs]
+    assert sorted(o[0].strip().splitlines()[-1] for o in outs) == ["cache", "compiled"]
+    assert len(list((tmp_path / "nlpsol").glob("t-*/solver.casadi"))) == 1
