@@ -44,7 +44,7 @@ import time
 import casadi as ca
 import numpy as np
 
-from controllers.casadi_cache import cached_nlpsol
+from controllers.casadi_cache import JIT_MODES, cached_nlpsol
 from controllers.ltv_mpc import TrackingStateMixin, current_estimate, ellipse_matrix
 from controllers.velocity_obstacle import ConflictDomain
 from models.base import rk4_map
@@ -73,7 +73,7 @@ def build_nlp(horizon: int, n_obs: int) -> dict:
 
     Parameter vector p = (z0 (5), u, v, V_cx, V_cy, b^, the stage path (4 x (N+1), column-major),
     the ellipses (5 x max(n_obs, 1)), theta (:data:`THETA_NAMES`)). Returns dict(nlp=..., equality
-    flags of g, nw inputs per stage, F = the RK4 map F(z, delta, pm, theta), layout offsets).
+    flags of g, nw inputs per stage, F = the RK4 map F(z, delta, pm, theta)).
     """
     N, nw = horizon, 1 + (1 if n_obs else 0)  # rudder, and one keep-out slack shared by the ellipses
     zs, ws_ = ca.SX.sym("z", NZ), ca.SX.sym("d")
@@ -135,16 +135,19 @@ def build_nlp(horizon: int, n_obs: int) -> dict:
 
 
 def solver_options(name: str, equality: list, max_iter: int, warm: bool, tol: float = 1e-6,
-                   warm_mu_init: float = 1e-3) -> dict:
+                   warm_mu_init: float = 1e-3, raise_on_fail: bool = False) -> dict:
     """Quiet, warm-start friendly nlpsol options for ``name`` ("ipopt", "fatrop", "sqpmethod").
 
     ``tol``: convergence tolerance; ``warm_mu_init``: initial barrier parameter of the
-    interior-point solvers when warm started (a small one keeps a good guess good).
+    interior-point solvers when warm started (a small one keeps a good guess good);
+    ``raise_on_fail``: an unsuccessful solve raises RuntimeError (CasADi's ``error_on_fail``), so
+    that success is known without reading the solver statistics (about 0.1 ms a call).
     """
+    fail = bool(raise_on_fail)
     if name == "ipopt":
         opts = {"ipopt": {"print_level": 0, "sb": "yes", "max_iter": max_iter, "tol": tol,
                           "acceptable_tol": 1e-4, "acceptable_iter": 5},
-                "print_time": False, "error_on_fail": False, "calc_lam_p": False}
+                "print_time": False, "error_on_fail": fail, "calc_lam_p": False}
         if warm:
             opts["ipopt"].update({"warm_start_init_point": "yes", "warm_start_bound_push": 1e-6,
                                   "warm_start_mult_bound_push": 1e-6, "warm_start_slack_bound_push": 1e-6,
@@ -152,25 +155,17 @@ def solver_options(name: str, equality: list, max_iter: int, warm: bool, tol: fl
         return opts
     if name == "fatrop":
         opts = {"structure_detection": "auto", "equality": list(equality), "print_time": False,
-                "error_on_fail": False, "calc_lam_p": False,
+                "error_on_fail": fail, "calc_lam_p": False,
                 "fatrop": {"print_level": 0, "max_iter": max_iter, "tol": tol}}
         if warm:
             opts["fatrop"].update({"mu_init": warm_mu_init, "bound_push": 1e-4})
         return opts
     if name == "sqpmethod":
         return {"qpsol": "qrqp", "print_header": False, "print_iteration": False, "print_status": False,
-                "print_time": False, "error_on_fail": False, "calc_lam_p": False, "max_iter": max_iter,
+                "print_time": False, "error_on_fail": fail, "calc_lam_p": False, "max_iter": max_iter,
                 "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False},
                 "convexify_strategy": "eigen-clip", "tol_pr": tol, "tol_du": tol}
     raise ValueError(f"solver {name!r} unknown; allowed: {', '.join(SOLVERS)}")
-
-
-def make_solver(name: str, nlp: dict, equality: list, max_iter: int, warm: bool, tol: float = 1e-6,
-                warm_mu_init: float = 1e-3, jit: bool | str = False) -> ca.Function:
-    """CasADi nlpsol ``name`` with :func:`solver_options`; ``jit`` as in
-    :func:`controllers.casadi_cache.cached_nlpsol` (compiled once per problem, cached on disk)."""
-    opts = solver_options(name, equality, max_iter, warm, tol, warm_mu_init)
-    return cached_nlpsol("nmpc_" + name, name, nlp, opts, jit)[0]
 
 
 class SolverBuffer:
@@ -261,7 +256,7 @@ class NMPC(TrackingStateMixin):
         for key, v in (("tol", tol), ("warm_mu_init", warm_mu_init)):
             if not (math.isfinite(v) and 0.0 < v < 1.0):
                 raise ValueError(f"{key} must be in (0, 1), got {v!r}")
-        if jit not in (True, False, "auto"):
+        if jit not in JIT_MODES:
             raise ValueError(f"jit must be true, false or \"auto\", got {jit!r}")
         self.tol, self.warm_mu_init, self.jit = tol, warm_mu_init, jit
         if solver not in SOLVERS:
@@ -306,14 +301,15 @@ class NMPC(TrackingStateMixin):
         if n_obs not in self._cache:  # the NLP and solver are built once per structure
             built = build_nlp(self.horizon, n_obs)
             opts = solver_options(self.solver_name, built["equality"], self.max_iter, self.warm_start, self.tol,
-                                  self.warm_mu_init)
+                                  self.warm_mu_init, raise_on_fail=True)
             solver, built["source"] = cached_nlpsol("nmpc_" + self.solver_name, self.solver_name, built["nlp"],
                                                     opts, self.jit)
             built["solver"] = SolverBuffer(solver)
             # IPOPT's warm-start options need multipliers: its first step starts cold (fatrop's
             # small mu_init converges from the roll-out guess, so one fatrop solver does both)
             if self.warm_start and self.solver_name == "ipopt":
-                cold_opts = solver_options(self.solver_name, built["equality"], self.max_iter, False, self.tol)
+                cold_opts = solver_options(self.solver_name, built["equality"], self.max_iter, False, self.tol,
+                                           raise_on_fail=True)
                 built["cold"] = SolverBuffer(cached_nlpsol("nmpc_ipopt_cold", "ipopt", built["nlp"], cold_opts,
                                                            self.jit)[0])
             else:
@@ -416,13 +412,14 @@ class NMPC(TrackingStateMixin):
         try:
             sol = solver(x0=w0, p=p, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg, lam_x0=lam_x,
                          lam_g0=lam_g)
-            solve_s = time.perf_counter() - ts
-            stats = solver.stats()
-            ok = solver.buf.ret() == 0 and bool(stats.get("success", False))
-            iters = float(stats.get("iter_count", np.nan))
+            ok = solver.buf.ret() == 0
+        except RuntimeError:  # an unsuccessful solve raises (raise_on_fail), as does an evaluation error
+            ok, sol = False, None
+        solve_s = time.perf_counter() - ts
+        try:  # bookkeeping, after the timed solve: not needed for this step's decision
+            iters = float(solver.stats().get("iter_count", np.nan))
         except RuntimeError:
-            solve_s = time.perf_counter() - ts
-            ok, iters, sol = False, float("nan"), None
+            iters = float("nan")
         x = sol["x"].copy() if sol is not None else None
         if ok and np.all(np.isfinite(x)):
             self.sol_ = (x, sol["lam_x"].copy(), sol["lam_g"].copy())
