@@ -19,8 +19,8 @@ cost more than it saves; :func:`cached_nlpsol` compiles once per *problem* and k
 
 The cache directory is ``$SHIPGNC_CACHE_DIR``, else ``$XDG_CACHE_HOME/shipgnc``, else
 ``~/.cache/shipgnc``. The C compiler is ``$CC``, else ``gcc``, ``cc`` or ``clang`` on the PATH;
-with none, ``jit="auto"`` falls back to the virtual machine (same results up to rounding, about
-twice the solve time) with one warning per process, and ``jit=True`` raises.
+with none, or one that fails to compile, ``jit="auto"`` falls back to the virtual machine (same
+results up to rounding, about twice the solve time) with a warning, and ``jit=True`` raises.
 """
 from __future__ import annotations
 
@@ -35,7 +35,7 @@ from pathlib import Path
 
 import casadi as ca
 
-JIT_FLAGS = ("-O1",)  # -O1: 1.6x faster functions than -O0; -O2 compiles 2.3x longer for no gain here
+JIT_FLAGS = ("-O1",)  # the NMPC solve 1.5x faster than with -O0; -O2 compiled 2-3x longer for no gain
 JIT_MODES = (True, False, "auto")
 JIT_NAME = "shipgnc_jit_nlp"  # prefix of CasADi's generated C sources
 _warned_no_compiler = False
@@ -124,6 +124,13 @@ def cached_nlpsol(name: str, plugin: str, nlp: dict, opts: dict, jit: bool | str
         before = set(Path.cwd().glob(JIT_NAME + "*.c"))
         try:
             solver = ca.nlpsol(name, plugin, nlp, {**opts, **jit_opts})
+        except RuntimeError as exc:  # the compiler is there but does not work (headers, licence, ...)
+            shutil.rmtree(entry, ignore_errors=True)
+            if jit is True:
+                raise
+            warnings.warn(f"compiling the NLP with {compiler} failed ({str(exc).splitlines()[-1][:160]}); "
+                          "NLP functions run in CasADi's virtual machine", RuntimeWarning, stacklevel=3)
+            return ca.nlpsol(name, plugin, nlp, opts), "vm"
         finally:
             # CasADi's nlpsol also writes each generated source into the working directory and
             # leaves it there; the compiled objects in ``entry`` are all the solver needs

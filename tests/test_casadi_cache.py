@@ -178,3 +178,21 @@ def test_concurrent_processes_compile_once(tmp_path):
     assert all(p.returncode == 0 for p in procs), [o[1][-500:] for o in outs]
     assert sorted(o[0].strip().splitlines()[-1] for o in outs) == ["cache", "compiled"]
     assert len(list((tmp_path / "nlpsol").glob("t-*/solver.casadi"))) == 1
+
+
+def test_a_compiler_that_fails_falls_back_under_auto_and_raises_under_true(tmp_path, monkeypatch):
+    import shutil
+    false = shutil.which("false")
+    if false is None:
+        pytest.skip("no `false` command")
+    monkeypatch.setenv("SHIPGNC_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(cc, "c_compiler", lambda: false)  # exits 1 on every compile
+    built, opts, args = problem()
+    with pytest.warns(RuntimeWarning, match="failed"):
+        solver, source = cc.cached_nlpsol("t", "fatrop", built["nlp"], opts, jit="auto")
+    assert source == "vm"
+    solver(**args)
+    assert solver.stats()["success"]
+    assert cc.cache_entries() == [] and not list((tmp_path / "nlpsol").glob("t-*/"))
+    with pytest.raises(RuntimeError):
+        cc.cached_nlpsol("t", "fatrop", built["nlp"], opts, jit=True)
