@@ -9,17 +9,14 @@ import pytest
 from controllers.los import LOSGuidance, cross_track_lookahead, los_heading, make_los_smc
 from models.base import Observation
 from research.registry import make_controller, make_plant
-from research.scenario import parse_scenario
 from research.simulator import simulate
+from tests.helpers import straight_scenario
 
 
 def straight(plant="nomoto", current=(0.0, 0.0), duration=250.0, start=(0.0, 0.0), obstacles=()):
-    return parse_scenario({
-        "name": "los-test", "duration_s": duration,
-        "ship": {"model": plant, "current_ned_mps": list(current)},
-        "initial": {"position_m": list(start), "heading_deg": 0.0, "speed_mps": 0.5},
-        "path": {"waypoints_m": [[0.0, 0.0], [400.0, 0.0]], "speed_mps": 0.5},
-        "obstacles": list(obstacles)})
+    """400 m straight path north, starting at ``start`` = (0, y) (m)."""
+    return straight_scenario(plant, offset_m=-start[1], duration_s=duration, obstacles=obstacles,
+                             current_ned_mps=current)
 
 
 def obs_at(x, y, psi=0.0, beta=0.0):

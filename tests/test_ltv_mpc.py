@@ -10,16 +10,14 @@ from research.metrics import summarize
 from research.registry import make_controller, make_plant
 from research.scenario import parse_scenario
 from research.simulator import simulate
+from tests.helpers import straight_scenario
 
 FAST = {"horizon": 20, "dt_s": 1.0}
 
 
 def scenario(duration=60.0, start=(0.0, -3.0), plant="tanker-model", current=(0.0, 0.0)):
-    return parse_scenario({
-        "name": "ltv-test", "duration_s": duration,
-        "ship": {"model": plant, "current_ned_mps": list(current)},
-        "initial": {"position_m": list(start), "heading_deg": 0.0, "speed_mps": 0.5},
-        "path": {"waypoints_m": [[0.0, 0.0], [200.0, 0.0]], "speed_mps": 0.5}})
+    """200 m straight path north, starting at ``start`` = (0, y) (m)."""
+    return straight_scenario(plant, offset_m=-start[1], duration_s=duration, length_m=200.0, current_ned_mps=current)
 
 
 def test_problem_and_compiled_form_are_reused_across_steps_and_resets():
