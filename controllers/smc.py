@@ -31,9 +31,8 @@ import math
 from shipgnc.models.nomoto import PAPER_NOMOTO, NomotoParams
 
 
-def sat(x: float) -> float:
-    """Saturation to [-1, 1], the boundary-layer replacement of sgn."""
-    return -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
+TWO_PI = 2 * math.pi
+_remainder = math.remainder
 
 
 class HeadingSMC:
@@ -72,11 +71,11 @@ class HeadingSMC:
         if self.psi_ref is None:
             self.psi_ref, self.r_ref = psi, r
         w, dt = self.omega_ref, self.dt
-        acc = w * w * math.remainder(psi_d - self.psi_ref, 2 * math.pi) - 2.0 * w * self.r_ref
+        acc = w * w * _remainder(psi_d - self.psi_ref, TWO_PI) - 2.0 * w * self.r_ref
         r_new = min(max(self.r_ref + acc * dt, -self.r_ref_max), self.r_ref_max)
         acc = (r_new - self.r_ref) / dt
         self.r_ref = r_new
-        self.psi_ref = math.remainder(self.psi_ref + r_new * dt, 2 * math.pi)
+        self.psi_ref = _remainder(self.psi_ref + r_new * dt, TWO_PI)
         return self.psi_ref, r_new, acc
 
     def __call__(self, psi: float, r: float, psi_d: float) -> tuple[float, dict]:
@@ -85,16 +84,18 @@ class HeadingSMC:
             psi_d, r_d, r_d_dot = self._reference(psi, r, psi_d)
         else:
             r_d = r_d_dot = 0.0
-        err = math.remainder(psi - psi_d, 2 * math.pi)
-        sigma = r_d - 2.0 * lam * err - lam * lam * self.z
+        err = _remainder(psi - psi_d, TWO_PI)
+        z = self.z
+        sigma = r_d - 2.0 * lam * err - lam * lam * z
         sigma_dot = r_d_dot - 2.0 * lam * (r - r_d) - lam * lam * err
         s = r - sigma
+        q = s / self.phi   # sat(s / phi) = s / phi clipped to [-1, 1]
+        q = -1.0 if q < -1.0 else 1.0 if q > 1.0 else q
         delta = (m.T_s * sigma_dot + (m.n3_s2_per_rad2 * r * r + m.n1) * sigma
-                 - self.K_d * s - self.eta * sat(s / self.phi)) / m.K_per_s
-        saturated = abs(delta) >= self.rudder_max
-        if not (self.anti_windup and saturated and (delta > 0) == (err < 0)):
-            self.z += err * self.dt
-        return delta, {"psi_err": err, "s": s, "int_psi_err": self.z, "delta_smc": delta, "psi_ref": psi_d,
+                 - self.K_d * s - self.eta * q) / m.K_per_s
+        if not (self.anti_windup and abs(delta) >= self.rudder_max and (delta > 0) == (err < 0)):
+            z = self.z = z + err * self.dt
+        return delta, {"psi_err": err, "s": s, "int_psi_err": z, "delta_smc": delta, "psi_ref": psi_d,
                        "r_ref": r_d}
 
 
@@ -112,15 +113,19 @@ class SpeedPI:
     def reset(self, plant, dt_s: float) -> None:
         # the self-propulsion point is solved once per reference speed of the run, not every step
         self.ff = functools.lru_cache(maxsize=16)(plant.propeller_for_speed)
-        self.lo, self.hi = plant.input_bounds()[0][1], plant.input_bounds()[1][1]
+        lo, hi = plant.input_bounds()
+        # Python floats: NumPy scalars would make every comparison below (each step) 3x dearer
+        self.lo, self.hi = float(lo[1]), float(hi[1])
         self.dt = dt_s
         self.z = 0.0
 
     def __call__(self, u: float, U_d: float) -> float:
         err = U_d - u
-        n = self.ff(U_d) + self.kp * err + self.ki * self.z
-        if (self.lo < n < self.hi) or (n >= self.hi and err < 0) or (n <= self.lo and err > 0):
-            self.z += err * self.dt
+        z = self.z
+        n = self.ff(U_d) + self.kp * err + self.ki * z
+        lo, hi = self.lo, self.hi
+        if (lo < n < hi) or (n >= hi and err < 0) or (n <= lo and err > 0):
+            self.z = z + err * self.dt
         return n
 
 

@@ -18,6 +18,7 @@ positive yaw rate) and propeller shaft-speed command (rev/s). What a controller 
 from __future__ import annotations
 
 import math
+import pickle
 from abc import ABC, abstractmethod
 from typing import NamedTuple
 
@@ -55,6 +56,8 @@ OBSERVATION_FIELDS = Observation._fields
 #: without the keyword handling of ``Observation(...)`` (a third of its cost; a plant's observe
 #: runs every control step)
 _new_observation = tuple.__new__
+_FLOAT = np.dtype(float)
+_TWO_PI = 2 * math.pi
 
 
 def observation(px, py, psi, u, v, r, delta, n, current_ned_mps) -> Observation:
@@ -62,7 +65,7 @@ def observation(px, py, psi, u, v, r, delta, n, current_ned_mps) -> Observation:
     from the kinematics, eq. (5), in ``math`` (the scalar twin of ``ground_speed_and_drift``)."""
     gx, gy, _ = kinematics(psi, u, v, r, current_ned_mps)
     speed = math.hypot(gx, gy)
-    beta = math.remainder(math.atan2(gy, gx) - psi, 2 * math.pi) if speed > 1e-9 else 0.0
+    beta = math.remainder(math.atan2(gy, gx) - psi, _TWO_PI) if speed > 1e-9 else 0.0
     return _new_observation(Observation, (px, py, psi, u, v, r, speed, beta, delta, n))
 
 
@@ -175,13 +178,19 @@ class SymbolicPlant(ABC):
                 np.array([act.rudder_max_rad, act.propeller_max_rps]))
 
     def describe(self) -> dict:
-        """JSON-ready parameters for result metadata."""
-        from dataclasses import asdict, is_dataclass
-        out = {"name": self.name, "states": list(self.state_names), "inputs": list(self.input_names)}
-        if is_dataclass(self):
-            for k, v in asdict(self).items():
-                out[k] = v
-        return out
+        """JSON-ready parameters for result metadata (a fresh copy on every call)."""
+        cache = self._cache()
+        blob = cache.get("describe")
+        if blob is None:
+            from dataclasses import asdict, is_dataclass
+            out = {"name": self.name, "states": list(self.state_names), "inputs": list(self.input_names)}
+            if is_dataclass(self):
+                for k, v in asdict(self).items():
+                    out[k] = v
+            # every run's metadata carries this: built once (asdict walks every coefficient), then
+            # copied from its pickle, a deep copy at a seventh of asdict's cost
+            blob = cache["describe"] = pickle.dumps(out, protocol=pickle.HIGHEST_PROTOCOL)
+        return pickle.loads(blob)
 
 
 class SurgeSwayYawObservation:
@@ -194,7 +203,9 @@ class SurgeSwayYawObservation:
     def observe(self, x) -> Observation:
         """The :class:`Observation` of state ``x`` (the scalar twin of :meth:`observe_array`:
         the same kinematics, eq. (5), in ``math``; called every control step)."""
-        px, py, psi, su, sv, r, delta, n = np.asarray(x, dtype=float).ravel().tolist()
+        # a float state vector (what simulate() passes) converts directly; anything else via NumPy
+        px, py, psi, su, sv, r, delta, n = (x.tolist() if type(x) is np.ndarray and x.dtype is _FLOAT and x.ndim == 1
+                                            else np.asarray(x, dtype=float).ravel().tolist())
         return observation(px, py, psi, su, sv, r, delta, n, self.current_ned_mps)
 
     def observe_array(self, states) -> dict[str, np.ndarray]:

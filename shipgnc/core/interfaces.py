@@ -60,12 +60,12 @@ class Cascade:
         self.autopilot.reset(scenario, plant, seed)
 
     def __call__(self, t: float, obs: Observation):
-        psi_d, U_d, ginfo = self.guidance(t, obs)
+        psi_d, U_d, info = self.guidance(t, obs)
         command, ainfo = self.autopilot(t, obs, psi_d, U_d)
-        ginfo.update(ainfo)
-        ginfo["psi_d"] = psi_d
-        ginfo["U_d"] = U_d
-        return command, ginfo
+        info.update(ainfo)
+        info["psi_d"] = psi_d
+        info["U_d"] = U_d
+        return command, info
 
     def describe(self) -> dict[str, Any]:
         out = {"name": self.name}

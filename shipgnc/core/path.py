@@ -107,11 +107,12 @@ class PathTracker:
     def update(self, x: float, y: float) -> tuple[float, float, int]:
         """Advance if needed and return (y_e m, gamma_p rad, segment index)."""
         path = self.path
-        last = path.n_segments - 1
-        while self.k < last:
-            _, s, _ = path.cross_track(x, y, self.k)
-            if s < path._segments[self.k][3] - self.switch_radius_m:
+        k = self.k
+        last = len(path._segments) - 1
+        while k < last:
+            _, s, _ = path.cross_track(x, y, k)
+            if s < path._segments[k][3] - self.switch_radius_m:
                 break
-            self.k += 1
-        ye, _, gamma = path.cross_track(x, y, self.k)
-        return ye, gamma, self.k
+            k = self.k = k + 1
+        ye, _, gamma = path.cross_track(x, y, k)
+        return ye, gamma, k

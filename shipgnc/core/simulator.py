@@ -21,6 +21,7 @@ from __future__ import annotations
 import functools
 import importlib.metadata
 import itertools
+import operator
 import math
 import platform
 import time as _time
@@ -109,10 +110,10 @@ def simulate(scenario: Scenario, controller, plant=None, *, seed: int | None = 0
     arrival_r = sim.arrival_radius_m
     hypot = math.hypot
     stop_on_arrival = sim.stop_on_arrival
-    info_keys = None
-    info_rows: list[tuple] = []
+    # each step's info dict, copied (a controller may reuse or mutate its dict); turned into
+    # one array a key after the loop (_info_arrays), where the keys are checked
+    info_rows: list[dict] = []
     rows_append = info_rows.append
-    odd: dict[int, dict] = {}   # steps whose info keys differ from the first step's
     status, message, success = "timeout", f"reached the scenario duration ({duration:g} s)", True
     last = n_steps
     cur, nxt, trig, trig_next = xa, xb, trig_ab, trig_ba
@@ -138,14 +139,7 @@ def simulate(scenario: Scenario, controller, plant=None, *, seed: int | None = 0
         u_mv[1] = un = lo1 if nc < lo1 else hi1 if nc > hi1 else nc
         commands_mv[k * nu] = ud
         commands_mv[k * nu + 1] = un
-        keys = tuple(info)
-        if info_keys is None:
-            info_keys = keys
-        if keys == info_keys:
-            rows_append(tuple(info.values()))
-        else:
-            rows_append(None)
-            odd[k] = dict(info)
+        rows_append(info.copy() if type(info) is dict else dict(info))
         trig()
         states_mv[(k + 1) * nx:(k + 2) * nx] = nxt_mv
         cur, nxt, trig, trig_next = nxt, cur, trig_next, trig
@@ -161,31 +155,41 @@ def simulate(scenario: Scenario, controller, plant=None, *, seed: int | None = 0
                 last = k + 1
                 break
     wall = _time.perf_counter() - wall0
-    return finish_run(scenario, plant, states, commands, _info_arrays(info_keys, info_rows, odd, n_steps + 1),
+    return finish_run(scenario, plant, states, commands, _info_arrays(info_rows, n_steps + 1),
                       last, status, message, success,
                       wall, seed=seed, controller_name=getattr(controller, "name", type(controller).__name__),
                       controller_params=controller.describe() if hasattr(controller, "describe") else {})
 
 
-def _info_arrays(keys, rows: list, odd: dict, n: int) -> dict[str, np.ndarray]:
-    """One array a key from the per-step info: ``rows[k]`` the values in ``keys`` order (None for
-    the steps in ``odd``, whose dicts had other keys); NaN where a key was not reported."""
+def _info_arrays(rows: list[dict], n: int) -> dict[str, np.ndarray]:
+    """One array of length ``n`` a key from the per-step info dicts ``rows`` (step k in
+    ``rows[k]``), NaN where a step did not report a key; keys in the order they first appear."""
     out: dict[str, np.ndarray] = {}
-    if keys and not odd:   # every step reported the same keys: one flat pass, slices per key
-        m = len(rows)
-        table = np.fromiter(itertools.chain.from_iterable(rows), float, count=m * len(keys)).reshape(m, len(keys)).T
+    if not rows:
+        return out
+    keys = tuple(rows[0])
+    m, nk = len(rows), len(keys)
+    table = None
+    if nk and all(map(nk.__eq__, map(len, rows))):
+        # the common case, every step reporting the same keys: one C-level pass over the rows
+        # (a step with a missing key raises KeyError: same count, other keys -> the general case)
+        try:
+            pick = operator.itemgetter(*keys) if nk > 1 else (lambda d, _k=keys[0]: (d[_k],))
+            table = np.fromiter(itertools.chain.from_iterable(map(pick, rows)), float, count=m * nk)
+        except KeyError:
+            table = None
+    if table is not None:
+        table = table.reshape(m, nk).T
         for j, key in enumerate(keys):
             arr = out[key] = np.full(n, np.nan)
             arr[:m] = table[j]
-    elif keys:
-        at = [k for k, row in enumerate(rows) if row is not None]
-        table = np.array([row for row in rows if row is not None], dtype=float).reshape(len(at), len(keys))
-        for j, key in enumerate(keys):
-            arr = out[key] = np.full(n, np.nan)
-            arr[at] = table[:, j]
-    for k, info in odd.items():
+        return out
+    for k, info in enumerate(rows):
         for key, value in info.items():
-            out.setdefault(key, np.full(n, np.nan))[k] = value
+            arr = out.get(key)
+            if arr is None:
+                arr = out[key] = np.full(n, np.nan)
+            arr[k] = value
     return out
 
 
@@ -217,7 +221,8 @@ def finish_run(scenario: Scenario, plant, states: np.ndarray, commands: np.ndarr
 
     # numerical failure: first non-finite or diverging row
     observed = plant.observe_array(states) if observed is None else {k: v[:n] for k, v in observed.items()}
-    bad = ~np.all(np.isfinite(states), axis=1)
+    finite = np.isfinite(states)
+    bad = np.zeros(n, bool) if finite.all() else ~finite.all(axis=1)   # the row test only when needed
     for key, limit in _DIVERGENCE_LIMITS.items():
         with np.errstate(invalid="ignore"):
             bad |= ~(np.abs(observed[key]) <= limit)
