@@ -23,6 +23,8 @@ import math
 
 import numpy as np
 
+_TWO_PI = 2.0 * math.pi
+
 
 def nomoto_rate(r, delta, T_s, K_per_s, n3_s2_per_rad2=0.0, n1=1.0, b0_rad_s=0.0):
     """Yaw acceleration r_dot of the first-order nonlinear Nomoto model.
@@ -102,7 +104,7 @@ def ground_speed_and_drift(psi, u, v, current_ned_mps=(0.0, 0.0)):
     speed : ndarray
         Speed over ground U (m/s).
     beta : ndarray
-        beta = chi - psi (rad, wrapped to (-pi, pi]), chi the course over ground; 0 at rest.
+        beta = chi - psi (rad, wrapped to [-pi, pi] as ``math.remainder`` wraps), chi the course over ground; 0 at rest.
         Without current beta = atan2(v, u), the paper's drift angle; with a current it is what
         drift compensation has to cancel.
     """
@@ -110,7 +112,10 @@ def ground_speed_and_drift(psi, u, v, current_ned_mps=(0.0, 0.0)):
     vx, vy, _ = kinematics(psi, u, v, 0.0, current_ned_mps, lib=np)
     speed = np.hypot(vx, vy)
     chi = np.arctan2(vy, vx)
-    beta = np.where(speed > 1e-9, np.angle(np.exp(1j * (chi - psi))), 0.0)
+    # wrapped as math.remainder(chi - psi, 2 pi) wraps the scalar observation: round half to even,
+    # exact for |chi - psi| <= 3 pi (then d - 2 pi n is exact), within an ulp of |d| beyond
+    d = chi - psi
+    beta = np.where(speed > 1e-9, d - _TWO_PI * np.rint(d / _TWO_PI), 0.0)
     return speed, beta
 
 

@@ -120,9 +120,17 @@ def heading_lag_s(result, max_lag_s: float = 60.0) -> float:
         # cos x and cos 2x over x = psi[i + m] - psi_d[i] are cross-correlations (FFT, every
         # shift at once). The exact mean is then evaluated only for shifts whose bound beats the
         # best so far: the same result as trying every shift, in O(n log n).
-        size = 1 << int(n + max_shift - 1).bit_length()   # no circular wrap for shifts <= max_shift
-        spectra = np.fft.fft(np.exp(1j * np.stack([psi, 2.0 * psi, psi_d, 2.0 * psi_d])), size)
-        corr = np.fft.ifft(spectra[:2] * np.conj(spectra[2:])).real
+        import scipy.fft
+        size = scipy.fft.next_fast_len(n + max_shift)   # no circular wrap for shifts <= max_shift
+        # rows exp(i psi), exp(2i psi), exp(i psi_d), exp(2i psi_d): cos/sin once, then squared
+        # (a complex exp costs 3x as much; the bound's rounding stays far inside its 1e-9 slack)
+        phases = np.empty((4, n), dtype=complex)
+        angles = np.stack([psi, psi_d])
+        phases[0::2].real = np.cos(angles)
+        phases[0::2].imag = np.sin(angles)
+        phases[1::2] = phases[0::2] * phases[0::2]
+        spectra = scipy.fft.fft(phases, size)
+        corr = scipy.fft.ifft(spectra[:2] * np.conj(spectra[2:])).real
         count = n - np.arange(max_shift + 1)
         cos1, cos2 = corr[0, :max_shift + 1] / count, corr[1, :max_shift + 1] / count
         bound = (2.0 - 2.0 * cos1) + (6.0 - 8.0 * cos1 + 2.0 * cos2) / 12.0
