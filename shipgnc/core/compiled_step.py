@@ -31,6 +31,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import hashlib
+import math
 import os
 import shutil
 import subprocess
@@ -40,6 +41,7 @@ import warnings
 from pathlib import Path
 
 import casadi as ca
+import numpy as np
 
 COMPILE_FLAGS = ("-O3",)
 #: steps (summed over uses in one process) after which ``mode="auto"`` compiles
@@ -94,14 +96,35 @@ def compiled_function(fn: ca.Function, *, build: bool = True) -> ca.Function | N
         The external function, or None when none is cached (``build=False``), there is no C
         compiler or the compiler failed (a warning says so).
     """
+    name = fn.name()
+
+    def write_source(tmp: str) -> str:
+        gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+        gen.add(fn)
+        return gen.generate(tmp + os.sep)  # into the scratch folder, not the working directory
+
+    return cached_library(name, fn.serialize(), write_source, lambda lib: ca.external(name, str(lib)),
+                          lambda lib: probe_in_child(_PROBE, name, lib), COMPILE_FLAGS, build=build,
+                          what="the RK4 step", fallback="the RK4 step runs in CasADi's virtual machine")
+
+
+def cached_library(name: str, identity: str, write_source, load, probe, flags: tuple[str, ...], *,
+                   build: bool, what: str, fallback: str):
+    """``load(path)`` of the shared library ``<cache>/compiled/<name>-<key>.so``, built when missing.
+
+    The key is the SHA-256 of the CasADi version, the compiler, ``flags`` and ``identity`` (the
+    text that determines the code). ``write_source(tmp_dir)`` writes the C source and returns
+    its path; ``probe(library_path)`` runs the new library in a child process (False: it is not
+    installed). Returns None (with a warning naming ``what`` and the ``fallback``) when nothing
+    is cached and ``build`` is False, there is no compiler, the cache is not writable or the
+    build or probe fails.
+    """
     compiler = c_compiler()
     if compiler is None:
         if build:
-            warnings.warn("no C compiler (CC, gcc, cc, clang): the RK4 step runs in CasADi's virtual machine",
-                          RuntimeWarning, stacklevel=2)
+            warnings.warn(f"no C compiler (CC, gcc, cc, clang): {fallback}", RuntimeWarning, stacklevel=3)
         return None
-    name = fn.name()
-    text = "\0".join([ca.__version__, compiler, " ".join(COMPILE_FLAGS), fn.serialize()])
+    text = "\0".join([ca.__version__, compiler, " ".join(flags), identity])
     key = hashlib.sha256(text.encode()).hexdigest()[:24]
     root = cache_dir() / "compiled"
     lib = root / f"{name}-{key}.so"
@@ -109,12 +132,12 @@ def compiled_function(fn: ca.Function, *, build: bool = True) -> ca.Function | N
     # probed (a truncated or patched file would take the process down: bus error, SIGILL)
     if lib.is_file() and _verified(lib):
         try:
-            return ca.external(name, str(lib))
-        except RuntimeError:
+            return load(lib)
+        except (RuntimeError, OSError):
             pass  # another CasADi build: rebuilt below
     elif lib.is_file() and lib.with_name(lib.name + ".sha256").is_file():
         warnings.warn(f"cached library {lib} does not match its recorded hash (damaged); not loaded"
-                      + ("; rebuilding it" if build else ""), RuntimeWarning, stacklevel=2)
+                      + ("; rebuilding it" if build else ""), RuntimeWarning, stacklevel=3)
     if not build:
         return None
     try:
@@ -123,38 +146,35 @@ def compiled_function(fn: ca.Function, *, build: bool = True) -> ca.Function | N
             raise PermissionError(f"{root} is not writable")
         lock = _locked(root / f"{name}-{key}.lock")
     except OSError as exc:
-        warnings.warn(f"the cache {root} cannot be written ({exc}); the RK4 step runs in CasADi's virtual machine",
-                      RuntimeWarning, stacklevel=2)
+        warnings.warn(f"the cache {root} cannot be written ({exc}); {fallback}", RuntimeWarning, stacklevel=3)
         return None
     with lock:
         if lib.is_file() and _verified(lib):
             try:
-                return ca.external(name, str(lib))
-            except RuntimeError:
+                return load(lib)
+            except (RuntimeError, OSError):
                 pass
         with tempfile.TemporaryDirectory(dir=root) as tmp:
-            gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
-            gen.add(fn)
-            src = gen.generate(tmp + os.sep)  # into the scratch folder, not the working directory
+            src = write_source(tmp)
             out = Path(tmp) / "lib.so"
             try:  # an argument list, never a shell; the compiler dies with this process
-                proc = subprocess.run([compiler, "-shared", "-fPIC", *COMPILE_FLAGS, src, "-o", str(out)],
+                proc = subprocess.run([compiler, "-shared", "-fPIC", *flags, src, "-o", str(out), "-lm"],
                                       capture_output=True, text=True, preexec_fn=_die_with_parent, timeout=600)
                 failed = proc.returncode != 0 and (proc.stderr.strip().splitlines() or ["?"])[-1][:160]
             except (OSError, subprocess.TimeoutExpired) as exc:
                 failed = str(exc)[:160]
-            if not failed and not _probe(name, out):
+            if not failed and not probe(out):
                 failed = "the compiled library crashed when probed in a child process"
             if failed:
-                warnings.warn(f"compiling the RK4 step with {compiler} failed ({failed}); "
-                              "it runs in CasADi's virtual machine", RuntimeWarning, stacklevel=2)
+                warnings.warn(f"compiling {what} with {compiler} failed ({failed}); {fallback}",
+                              RuntimeWarning, stacklevel=3)
                 return None
             digest = lib.with_name(lib.name + ".sha256")
             digest_tmp = Path(tmp) / "digest"
             digest_tmp.write_text(_sha256(out) + "\n")
             os.replace(digest_tmp, digest)  # recorded first: a kill in between leaves a mismatch, rebuilt
             os.replace(out, lib)
-    return ca.external(name, str(lib))
+    return load(lib)
 
 
 _PROBE = ("import sys, casadi as ca\n"
@@ -162,10 +182,11 @@ _PROBE = ("import sys, casadi as ca\n"
           "f.call([ca.DM.zeros(f.sparsity_in(i)) for i in range(f.n_in())])\n")
 
 
-def _probe(name: str, lib: Path) -> bool:
-    """Evaluate the new library once in a child process: False if that crashes or fails."""
+def probe_in_child(script: str, name: str, lib: Path) -> bool:
+    """Run ``script`` (argv: name, library) on the new library in a child process: False if that
+    crashes or fails."""
     try:
-        res = subprocess.run([sys.executable, "-c", _PROBE, name, str(lib)], capture_output=True,
+        res = subprocess.run([sys.executable, "-c", script, name, str(lib)], capture_output=True,
                              preexec_fn=_die_with_parent, timeout=300)
     except (OSError, subprocess.TimeoutExpired):
         return False
@@ -197,9 +218,12 @@ class StepEntry:
 
     def __init__(self, plant, h_s: float, substeps: int):
         self.vm = plant.step_function(h_s, substeps)
+        self.plant = plant
         self.compiled: ca.Function | None = None
         self.chunk: ca.Function | None = None   # compiled map of BATCH_CHUNK steps
         self._chunk_failed = False
+        self.lanes = None                       # the lane step (shipgnc.core.lane_step), once checked
+        self._lanes_failed = False
         self.steps = 0
         self._looked_up = False
         self._build_failed = False
@@ -222,14 +246,24 @@ class StepEntry:
     def batch_function(self, n_ships: int, expected_steps: int, mode: bool | str = "auto") -> tuple[ca.Function, int]:
         """The step of ``n_ships`` ships at once and the number of rows it expects (>= n_ships).
 
-        Compiled, it is a compiled map of :data:`BATCH_CHUNK` ships (the loop over ships in C:
-        about 15 % faster than mapping the compiled single step in CasADi) mapped over
-        ``ceil(n_ships / BATCH_CHUNK)`` chunks, so the caller pads its arrays to the returned
-        row count; in the virtual machine it is ``vm.map(n_ships)``. Same numbers either way.
+        Compiled, it is the lane step of :mod:`shipgnc.core.lane_step` (several ships a vector
+        instruction; used only where it equals the compiled single step bit for bit), else a
+        compiled map of :data:`BATCH_CHUNK` ships (the loop over ships in C: about 15 % faster
+        than mapping the compiled single step in CasADi) mapped over
+        ``ceil(n_ships / BATCH_CHUNK)`` chunks; the caller pads its arrays to the returned row
+        count. In the virtual machine it is ``vm.map(n_ships)``. Same numbers either way.
         """
         single = self.function(expected_steps, mode)
         if single is self.vm:
             return self.vm.map(n_ships, "serial"), n_ships
+        n_chunks = -(-n_ships // BATCH_CHUNK)
+        if self.lanes is None and not self._lanes_failed:
+            from shipgnc.core.lane_step import lane_function   # it builds on this module
+            self.lanes = lane_function(self.vm, single, *_envelope_samples(self.plant))
+            self._lanes_failed = self.lanes is None
+        if self.lanes is not None:
+            from shipgnc.core.lane_step import LaneStep
+            return LaneStep(self.lanes, n_chunks * BATCH_CHUNK), n_chunks * BATCH_CHUNK
         if self.chunk is None and not self._chunk_failed:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")   # the single step compiled: this falls back quietly
@@ -237,8 +271,23 @@ class StepEntry:
             self._chunk_failed = self.chunk is None
         if self.chunk is None:
             return single.map(n_ships, "serial"), n_ships
-        n_chunks = -(-n_ships // BATCH_CHUNK)
         return self.chunk.map(n_chunks, "serial"), n_chunks * BATCH_CHUNK
+
+
+def _envelope_samples(plant, rows: int = 64) -> tuple[np.ndarray, np.ndarray]:
+    """States and inputs spread over ``plant``'s envelope (seeded): where a lane step must equal
+    the step it replaces. Speeds at Froude numbers 0.02-0.25, any heading, turning, every
+    state perturbed, inputs anywhere within the actuator limits."""
+    rng = np.random.default_rng(20261215)
+    length = float(plant.hull_length_m)
+    speeds = rng.uniform(0.02, 0.25, rows) * math.sqrt(9.81 * length)
+    x = np.array([plant.initial_state(0.0, 0.0, float(psi), float(u), float(r)) for psi, u, r in
+                  zip(rng.uniform(-math.pi, math.pi, rows), speeds, rng.uniform(-0.3, 0.3, rows) * speeds / length)],
+                 dtype=float).reshape(rows, -1)
+    x = x + rng.normal(0.0, 0.05, x.shape) * (np.abs(x) + 0.01)
+    lo, hi = plant.input_bounds()
+    u = rng.uniform(np.asarray(lo, float), np.asarray(hi, float), (rows, len(lo)))
+    return x, u
 
 
 @functools.lru_cache(maxsize=64)

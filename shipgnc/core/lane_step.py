@@ -1,0 +1,202 @@
+"""The batch step as C that advances :data:`LANES` ships with each instruction (SIMD across ships).
+
+CasADi's generated C evaluates one ship's RK4 step as straight-line scalar code; mapped over a
+batch it repeats that code ship by ship, so the CPU's vector units idle. Here the step's SX
+algorithm (the same instructions, in the same order) is written out again with every work
+variable an array of :data:`LANES` ships and every instruction a loop over them, which the C
+compiler turns into vector instructions (AVX-512, AVX2 or SSE2: ``target_clones`` on GCC picks
+the widest the CPU has when the library is loaded). Sines and cosines stay calls to the scalar
+libm, so every value is the one the scalar code computes:
+
+* ``-ffp-contract=off``: no fused multiply-add (it would round differently);
+* ``-fno-math-errno``: ``sqrt`` becomes the vector instruction (correctly rounded either way);
+* no ``-ffast-math``, and libm's scalar ``sin``/``cos``, not a vector math library.
+
+Before a lane step is used, it is evaluated beside the step ``simulate()`` runs on states and
+inputs spread over the plant's envelope and must agree **bit for bit**; otherwise, or for a
+CasADi operation not translated here, the batched simulator keeps the compiled CasADi map
+(:meth:`shipgnc.core.compiled_step.StepEntry.batch_function`). Measured on this project's
+2-core Xeon: 1.5-2.3x the compiled map on the five built-in plants (``make bench``).
+
+The library is cached, locked, hash-checked and probed like the compiled step
+(:func:`shipgnc.core.compiled_step.cached_library`).
+"""
+from __future__ import annotations
+
+import ctypes
+import warnings
+
+import casadi as ca
+import numpy as np
+
+from shipgnc.core.compiled_step import cached_library, probe_in_child
+
+#: ships advanced by one vector instruction (4 doubles: one AVX2 register; fastest measured)
+LANES = 4
+LANE_FLAGS = ("-O3", "-ffp-contract=off", "-fno-math-errno")
+
+_OP = {getattr(ca, n): n[3:] for n in dir(ca) if n.startswith("OP_")}
+# CasADi's own C for each operation (casadi_math<T>::print), on the lanes' operands a and b
+_BINARY = {"ADD": "{a}+{b}", "SUB": "{a}-{b}", "MUL": "{a}*{b}", "DIV": "{a}/{b}", "FMIN": "fmin({a},{b})",
+           "FMAX": "fmax({a},{b})", "POW": "pow({a},{b})", "CONSTPOW": "pow({a},{b})",
+           "ATAN2": "atan2({a},{b})", "LT": "({a}<{b})", "LE": "({a}<={b})", "EQ": "({a}=={b})",
+           "NE": "({a}!={b})", "AND": "({a}&&{b})", "OR": "({a}||{b})", "IF_ELSE_ZERO": "({a}?{b}:0)",
+           "FMOD": "fmod({a},{b})", "COPYSIGN": "copysign({a},{b})"}
+_UNARY = {"ASSIGN": "{a}", "NEG": "(-{a})", "SQ": "{a}*{a}", "TWICE": "2.*{a}", "INV": "1./{a}",
+          "SQRT": "sqrt({a})", "SIN": "sin({a})", "COS": "cos({a})", "TAN": "tan({a})", "EXP": "exp({a})",
+          "LOG": "log({a})", "TANH": "tanh({a})", "ATAN": "atan({a})", "FABS": "fabs({a})",
+          "FLOOR": "floor({a})", "CEIL": "ceil({a})", "NOT": "(!{a})",
+          "SIGN": "({a}<0?-1.:({a}>0?1.:{a}))"}
+
+#: libm functions GCC does not vectorise without a vector math library (exact ones: sqrt, fabs, floor, ceil)
+_SCALAR_CALLS = ("sin", "cos", "tan", "exp", "log", "tanh", "atan", "atan2", "pow", "fmin", "fmax", "fmod",
+                 "copysign")
+
+_PROBE = ("import sys, ctypes\n"
+          "f = ctypes.CDLL(sys.argv[2]).step_lanes\n"
+          "a = (ctypes.c_double * 4096)()\n"
+          "f(a, a, a, ctypes.c_long(4))\n")
+
+
+def lane_source(fn: ca.Function, lanes: int = LANES) -> str | None:
+    """C source of ``step_lanes(x, u, out, rows)`` for the SX function ``fn(x, u) -> x_next``.
+
+    ``x`` and ``out`` are (rows, nx) and ``u`` (rows, nu), row-major, ``rows`` a multiple of
+    ``lanes``. None when ``fn`` is not an SXFunction of that shape or uses an operation not
+    translated here.
+    """
+    if not fn.is_a("SXFunction") or fn.n_in() != 2 or fn.n_out() != 1 or max(fn.nnz_in(0), fn.nnz_out(0)) > 1000:
+        return None   # (the probe's buffer holds LANES rows of up to 1000 values)
+    nx, nu, nout = fn.nnz_in(0), fn.nnz_in(1), fn.nnz_out(0)
+    body, used = [], set()
+    loop = ""
+    for k in range(fn.n_instructions()):
+        op, out, arg = _OP.get(fn.instruction_id(k)), fn.instruction_output(k), fn.instruction_input(k)
+        if op == "INPUT":
+            src, stride = ("x", nx) if arg[0] == 0 else ("u", nu)
+            body.append(f"{loop}w{out[0]}[j] = {src}[j * {stride} + {arg[1]}];")
+        elif op == "OUTPUT":
+            body.append(f"{loop}out[j * {nout} + {out[1]}] = w{arg[0]}[j];")
+            continue
+        elif op == "CONST":
+            body.append(f"{loop}w{out[0]}[j] = {float(fn.instruction_constant(k)).hex()};")
+        elif op in _BINARY:
+            body.append(f"{loop}w{out[0]}[j] = " + _BINARY[op].format(a=f"w{arg[0]}[j]", b=f"w{arg[1]}[j]") + ";")
+        elif op in _UNARY:
+            body.append(f"{loop}w{out[0]}[j] = " + _UNARY[op].format(a=f"w{arg[0]}[j]") + ";")
+        else:
+            return None
+        used.add(out[0])
+    if not used:
+        return None
+    # consecutive instructions share one loop over the lanes, which the compiler vectorises;
+    # a libm call it cannot vectorise (sin, cos, fmin, ...) gets a loop of its own
+    groups, current = [], []
+    for stmt in body:
+        if any(f"{c}(" in stmt for c in _SCALAR_CALLS):
+            if current:
+                groups.append(current)
+            groups.append([stmt])
+            current = []
+        else:
+            current.append(stmt)
+    if current:
+        groups.append(current)
+    body = ["for (j = 0; j < L; j++) {\n    " + "\n    ".join(g) + "\n  }" for g in groups]
+    decl = "double " + ", ".join(f"w{i}[L]" for i in sorted(used)) + ";"
+    clones = ('#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)\n'
+              '__attribute__((target_clones("avx512f", "avx2", "default")))\n#endif\n')
+    return (f"/* {fn.name()}: {fn.n_instructions()} instructions, {lanes} ships a lane group */\n"
+            f"#include <math.h>\n#define L {lanes}\n"
+            "static inline void group(const double* restrict x, const double* restrict u, double* restrict out) {\n"
+            f"  int j;\n  {decl}\n  " + "\n  ".join(body) + "\n}\n" + clones +
+            "void step_lanes(const double* x, const double* u, double* out, long rows) {\n"
+            f"  for (long c = 0; c < rows; c += L) group(x + c * {nx}, u + c * {nu}, out + c * {nout});\n}}\n")
+
+
+class LaneStep:
+    """A compiled lane step for ``rows`` rows, with the buffer interface of a CasADi Function.
+
+    ``buffer()`` returns ``(buf, evaluate)``: ``buf.set_arg(0 | 1, memoryview)`` binds the state
+    and input arrays, ``buf.set_res(0, memoryview)`` the output; ``evaluate()`` steps every row.
+    """
+
+    def __init__(self, c_function, rows: int):
+        self._fn, self.rows = c_function, int(rows)
+
+    def buffer(self):
+        buf = _LaneBuffer(self._fn, self.rows)
+        return buf, buf.evaluate
+
+
+class _LaneBuffer:
+    def __init__(self, fn, rows):
+        self._fn, self._rows = fn, ctypes.c_long(rows)
+        self._arrays = [None, None, None]
+        self._ptr = [None, None, None]
+
+    def _bind(self, slot: int, view) -> None:
+        arr = np.frombuffer(view, dtype=np.float64)
+        self._arrays[slot], self._ptr[slot] = arr, ctypes.c_void_p(arr.ctypes.data)
+
+    def set_arg(self, i: int, view) -> None:
+        self._bind(int(i), view)
+
+    def set_res(self, i: int, view) -> None:
+        self._bind(2 + int(i), view)
+
+    def evaluate(self) -> None:
+        x, u, out = self._ptr
+        self._fn(x, u, out, self._rows)
+
+
+def _load(lib) -> ctypes._CFuncPtr:
+    fn = ctypes.CDLL(str(lib)).step_lanes
+    fn.restype = None
+    fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long]
+    return fn
+
+
+def lane_function(vm: ca.Function, reference: ca.Function, samples: np.ndarray, inputs: np.ndarray,
+                  *, build: bool = True):
+    """The compiled ``step_lanes`` of ``vm`` if it equals ``reference`` bit for bit, else None.
+
+    Parameters
+    ----------
+    vm : casadi.Function
+        The plant's SX step ``(x, u) -> x_next``.
+    reference : casadi.Function
+        The step ``simulate()`` evaluates (the compiled twin of ``vm``, or ``vm`` itself).
+    samples, inputs : ndarray
+        (m, nx) states and (m, nu) inputs (m a multiple of :data:`LANES`) on which both must agree.
+    build : bool
+        Compile when not cached.
+    """
+    source = lane_source(vm)
+    if source is None:
+        return None
+    name = f"{vm.name()}_lanes"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")   # a failed build keeps the CasADi map, which is exact too
+        fn = cached_library(name, source, lambda tmp: _write(tmp, name, source), _load,
+                            lambda lib: probe_in_child(_PROBE, name, lib), LANE_FLAGS, build=build,
+                            what="the lane-parallel batch step", fallback="the batch keeps the CasADi map")
+    if fn is None:
+        return None
+    x = np.ascontiguousarray(samples, dtype=float)
+    u = np.ascontiguousarray(inputs, dtype=float)
+    if x.shape != (x.shape[0], vm.nnz_in(0)) or u.shape != (x.shape[0], vm.nnz_in(1)) or x.shape[0] % LANES:
+        raise ValueError(f"samples: expected ({LANES}k, {vm.nnz_in(0)}) states and ({LANES}k, {vm.nnz_in(1)}) "
+                         f"inputs, got {x.shape} and {u.shape}")
+    got = np.empty((x.shape[0], vm.nnz_out(0)))
+    fn(x.ctypes.data, u.ctypes.data, got.ctypes.data, x.shape[0])
+    want = np.array(reference.map(x.shape[0], "serial")(x.T, u.T)).T
+    same = got.shape == want.shape and np.array_equal(got.view(np.int64), want.view(np.int64))
+    return fn if same else None
+
+
+def _write(tmp: str, name: str, source: str) -> str:
+    path = f"{tmp}/{name}.c"
+    with open(path, "w") as fh:
+        fh.write(source)
+    return path
