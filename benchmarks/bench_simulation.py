@@ -4,6 +4,12 @@
   kept here verbatim as the reference -- the RK4 step in CasADi's virtual machine through one
   ``FunctionBuffer`` rebound to the next state row every step, and the info dict written key by
   key into per-key arrays; the same result assembly (``finish_run``) follows.
+* **Issue-time single run** (:func:`issue_time_controller` in :func:`previous_simulate`): the
+  single run as issue 11 measured it, which is the reference of its 2x target -- the previous
+  loop, and the vf-smc controller with its speed stage as it was then (:class:`IssueTimeSpeedPI`,
+  verbatim: the self-propulsion point solved again every step, NumPy-scalar shaft bounds).
+  Caching that point was one of the issue's asks, so the row "previous loop" above (today's
+  controller) understates the speed-up of the single run; both are shown.
 * **solve_ivp loop** (:func:`reference_loop`): the loop written the obvious way, the controller
   then ``scipy.integrate.solve_ivp`` (RK45) over each control interval.
 
@@ -21,6 +27,7 @@ import time as _time
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from shipgnc.controllers.smc import SpeedPI
 from shipgnc.core.registry import make_controller, make_plant
 from shipgnc.core.scenario import load_scenario
 from shipgnc.core.simulator import finish_run, simulate
@@ -81,6 +88,30 @@ def previous_simulate(scenario, controller, plant, seed=0):
                       seed=seed, controller_name=controller.name, controller_params=controller.describe())
 
 
+class IssueTimeSpeedPI(SpeedPI):
+    """:class:`~shipgnc.controllers.smc.SpeedPI` as it was when issue 11 was filed (verbatim)."""
+
+    def reset(self, plant, dt_s: float) -> None:
+        self.ff = plant.propeller_for_speed
+        self.lo, self.hi = plant.input_bounds()[0][1], plant.input_bounds()[1][1]
+        self.dt = dt_s
+        self.z = 0.0
+
+    def __call__(self, u: float, U_d: float) -> float:
+        err = U_d - u
+        n = self.ff(U_d) + self.kp * err + self.ki * self.z
+        if (self.lo < n < self.hi) or (n >= self.hi and err < 0) or (n <= self.lo and err > 0):
+            self.z += err * self.dt
+        return n
+
+
+def issue_time_controller():
+    """vf-smc with the issue-time speed stage: the controller of the issue's single-run measurement."""
+    controller = make_controller("vf-smc")
+    controller.autopilot.speed = IssueTimeSpeedPI(**controller.autopilot.speed.params)
+    return controller
+
+
 def reference_loop(scenario, controller, plant) -> np.ndarray:
     """The obvious loop: controller, then solve_ivp over each control interval; returns the states."""
     h = scenario.simulation.control_period_s
@@ -127,9 +158,10 @@ def _cpu(fn) -> float:
 
 def main(quick: bool = False) -> str:
     base = load_scenario("offset-start")
-    rows = ["| plant | simulate() median (ms) | previous loop (ms) | speed-up vs previous | real-time factor | "
+    rows = ["| plant | simulate() median (ms) | issue-time single run (ms) | speed-up vs issue time | "
+            "previous loop, today's controller (ms) | speed-up vs previous loop | real-time factor | "
             "solve_ivp loop (ms) | speed-up vs solve_ivp | identical states | target |",
-            "|---|---|---|---|---|---|---|---|---|"]
+            "|---|---|---|---|---|---|---|---|---|---|---|"]
     repeats = 5 if quick else 25
     loop_rows = ["| plant | simulate() loop, replayed controller (us/step) | previous loop (us/step) | speed-up |",
                  "|---|---|---|---|"]
@@ -138,12 +170,15 @@ def main(quick: bool = False) -> str:
         plant = make_plant(plant_name)
         new = simulate(sc, make_controller("vf-smc"), plant, compile_step=True)   # compile (cached) and warm up
         old = previous_simulate(sc, make_controller("vf-smc"), plant)
-        same = "yes" if np.array_equal(new.states, old.states) else f"max diff {np.max(np.abs(new.states - old.states)):.1e}"
-        t_new, t_old = [], []
-        for _ in range(repeats):  # interleaved, so a burst of load hits both
+        issue = previous_simulate(sc, issue_time_controller(), plant)
+        same = ("yes" if np.array_equal(new.states, old.states) and np.array_equal(new.states, issue.states)
+                else f"max diff {max(np.max(np.abs(new.states - o.states)) for o in (old, issue)):.1e}")
+        t_new, t_old, t_issue = [], [], []
+        for _ in range(repeats):  # interleaved, so a burst of load hits all three
             t_new.append(_cpu(lambda: simulate(sc, make_controller("vf-smc"), plant)))
             t_old.append(_cpu(lambda: previous_simulate(sc, make_controller("vf-smc"), plant)))
-        med, med_old = statistics.median(t_new), statistics.median(t_old)
+            t_issue.append(_cpu(lambda: previous_simulate(sc, issue_time_controller(), plant)))
+        med, med_old, med_issue = statistics.median(t_new), statistics.median(t_old), statistics.median(t_issue)
         ref = statistics.median(_cpu(lambda: reference_loop(sc, make_controller("vf-smc"), plant))
                                 for _ in range(1 if quick else 3))
         replay = Replay(new)
@@ -154,11 +189,12 @@ def main(quick: bool = False) -> str:
         loop_rows.append(f"| {plant_name} | {statistics.median(l_new) * 1e6 / new.n:.2f} | "
                          f"{statistics.median(l_old) * 1e6 / new.n:.2f} | "
                          f"{statistics.median(l_old) / statistics.median(l_new):.2f}x |")
-        ratio = med_old / med
+        ratio = med_issue / med
         target = ""
         if plant_name == "tanker-model":
-            target = f">= 2x previous loop: {'met' if ratio >= 2.0 else 'MISSED'}"
-        rows.append(f"| {plant_name} | {med * 1e3:.2f} | {med_old * 1e3:.2f} | {ratio:.2f}x | {sc.duration_s / med:,.0f} | "
+            target = f">= 2x the issue-time run: {'met' if ratio >= 2.0 else 'MISSED'}"
+        rows.append(f"| {plant_name} | {med * 1e3:.2f} | {med_issue * 1e3:.2f} | {ratio:.2f}x | {med_old * 1e3:.2f} | "
+                    f"{med_old / med:.2f}x | {sc.duration_s / med:,.0f} | "
                     f"{ref * 1e3:,.0f} | {ref / med:,.0f}x | {same} | {target} |")
     rows.append("")
     rows += loop_rows
