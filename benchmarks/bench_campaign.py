@@ -4,10 +4,12 @@
    initial heading and offset drawn) as full campaign rows (scenario parsed, plant and controller
    built, simulated, metrics): one ``simulate()`` a run (:func:`run_case`, the sequential
    single-run loop) against :func:`run_task`, which steps them together with the batched
-   simulator. CPU time of this process, so the ratio is measured in one run and little
-   affected by other jobs.
+   simulator. CPU time of this process, in interleaved rounds (single runs, then a batch, four
+   times), so the ratio is measured in one run and little affected by other jobs or by the
+   speed of a virtual machine changing while it runs.
 2. **Two cores.** ``run_campaign(..., "processes", workers=2)``: wall time including the pool's
-   start-up, as runs per minute, and the rows checked equal to the sequential backend's.
+   start-up, as runs per minute (the median of three campaigns, all three shown), and the rows
+   checked equal to the one-core batched rows.
 3. **Memory.** ``run_to_directory`` streaming a spec of 10 000 and of 100 000 short runs (10 s,
    nomoto plant) to Parquet, each in a fresh process; its peak resident set (``ru_maxrss``).
 """
@@ -94,16 +96,27 @@ def main(quick: bool = False) -> str:
     # are loaded, the designs read, before anything is timed
     run_task(cases[n_batch:2 * n_batch])
     run_case(cases[-1])
-    t0 = time.process_time()
-    single = [run_case(c) for c in cases[:n_seq]]
-    t_seq = (time.process_time() - t0) / n_seq
-    t0 = time.process_time()
-    batched = run_task(cases[:n_batch])
-    t_batch = (time.process_time() - t0) / n_batch
+    # interleaved rounds: a round of single runs, then a batch, so that a change in the speed of
+    # this (shared, virtual) machine, which comes and goes over tens of seconds, hits both paths
+    rounds = 2 if quick else 4
+    per_round = n_seq // rounds
+    single, batched, c_seq, c_batch = [], None, 0.0, 0.0
+    for r in range(rounds):
+        t0 = time.process_time()
+        single += [run_case(c) for c in cases[r * per_round:(r + 1) * per_round]]
+        c_seq += time.process_time() - t0
+        t0 = time.process_time()
+        batched = run_task(cases[:n_batch])
+        c_batch += time.process_time() - t0
+    n_seq = len(single)
+    t_seq, t_batch = c_seq / n_seq, c_batch / (rounds * n_batch)
     close = _same_rows(rows_frame(single), rows_frame(batched[:n_seq]))
-    t0 = time.perf_counter()
-    pooled = run_campaign(cases[:n_pool], "processes", workers=2, progress=False)
-    t_pool = time.perf_counter() - t0
+    pool_walls = []
+    for _ in range(1 if quick else 3):   # the median of three campaigns (wall time varies with the machine)
+        t0 = time.perf_counter()
+        pooled = run_campaign(cases[:n_pool], "processes", workers=2, progress=False)
+        pool_walls.append(time.perf_counter() - t0)
+    t_pool = sorted(pool_walls)[len(pool_walls) // 2]
     same = _same_rows(pooled.iloc[:n_batch].reset_index(drop=True),
                       rows_frame(batched).reindex(columns=pooled.columns), tol=0.0)
     ratio = t_seq / t_batch
@@ -111,11 +124,12 @@ def main(quick: bool = False) -> str:
     rows = [{"variant": "sequential single-run loop (run_case), 1 core", "runs": n_seq,
              "per run (ms)": 1e3 * t_seq, "runs/min": 60 / t_seq, "vs sequential": 1.0,
              "target": "", "rows": "reference"},
-            {"variant": f"batched (run_task, {n_batch} ships), 1 core", "runs": n_batch,
+            {"variant": f"batched (run_task, {n_batch} ships), 1 core", "runs": rounds * n_batch,
              "per run (ms)": 1e3 * t_batch, "runs/min": 60 / t_batch, "vs sequential": ratio,
              "target": f">= 15x: {'met' if ratio >= 15 else 'MISSED'}",
              "rows": "equal to 1e-9" if close else "DIFFER"},
-            {"variant": "batched, process pool (2 workers), wall time incl. start-up", "runs": n_pool,
+            {"variant": f"batched, process pool (2 workers), wall time incl. start-up, median of {len(pool_walls)} "
+                        f"({', '.join(f'{n_pool / w * 60:,.0f}' for w in pool_walls)} runs/min)", "runs": n_pool,
              "per run (ms)": 1e3 * t_pool / n_pool, "runs/min": rate, "vs sequential": t_seq * n_pool / t_pool,
              "target": f">= 50 000 runs/min: {'met' if rate >= 50000 else 'MISSED'}",
              "rows": "identical to 1 core" if same else "DIFFER"}]
