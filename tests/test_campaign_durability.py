@@ -72,18 +72,22 @@ def wait_gone(sid: int, timeout_s: float = 15.0) -> list[int]:
 
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc (Linux)")
 def test_sigkill_at_random_moments_then_resume_gives_every_run_once(tmp_path):
-    text = SPEC.replace("duration_s = 30.0", "duration_s = 120.0")   # long enough to be killed twice
+    # long enough to be killed twice: 400 s runs along 220 m (a batched task of 60 runs takes
+    # a few tenths of a second, the --no-batch campaign a few seconds)
+    text = SPEC.replace("duration_s = 30.0", "duration_s = 400.0").replace("[60.0, 0.0]", "[220.0, 0.0]")
+    assert text.count("400.0") == 1 and text.count("220.0") == 1
     spec = tmp_path / "spec.toml"
     spec.write_text(text)
     out = tmp_path / "camp"
     rng = random.Random(2026)
     env = {**os.environ, "MPLBACKEND": "Agg"}
     kills = attempt = 0
-    # The kill is timed by progress, not by the clock: the campaign is killed a random 0-0.3 s
+    # The kill is timed by progress, not by the clock: the campaign is killed a random 0-0.1 s
     # after its first part lands, so every kill falls mid-campaign on a fast or a loaded machine
-    # (a clock-timed kill missed a campaign that had already finished). Odd attempts run one
-    # simulate() a run (--no-batch), even ones the batched simulator: a resume may mix them.
-    while kills < 2 and attempt < 8:
+    # (a clock-timed kill missed a campaign that had already finished; so did a 0-0.3 s delay
+    # once batched tasks got faster). Odd attempts run one simulate() a run (--no-batch), even
+    # ones the batched simulator: a resume may mix them.
+    while kills < 2 and attempt < 10:
         cmd = SHIPGNC + ["campaign", str(spec), "--out", str(out), "--workers", "2", "--no-progress",
                          "--flush-rows", "7"] + (["--resume"] if attempt else []) + (
                              ["--no-batch"] if attempt % 2 else [])
@@ -94,7 +98,7 @@ def test_sigkill_at_random_moments_then_resume_gives_every_run_once(tmp_path):
         while proc.poll() is None and time.monotonic() < deadline and \
                 len(list((out / "results.parquet").glob("part-*.parquet"))) <= before:
             time.sleep(0.01)
-        time.sleep(rng.uniform(0.0, 0.3))
+        time.sleep(rng.uniform(0.0, 0.1))
         if proc.poll() is None:
             proc.send_signal(signal.SIGKILL)   # the parent only: its workers must go by themselves
             kills += 1
