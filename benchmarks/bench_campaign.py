@@ -51,6 +51,17 @@ def _cases(n: int):
     return monte_carlo_cases(scenario_mapping("offset-start"), "vf-smc", n, draws, root_seed=2026)
 
 
+def _build_lane_step(case) -> None:
+    """Build (or load) the lane step of the cases' plant now, as a long campaign would after its
+    first LANES_AFTER_STEPS ship-steps, so the timed batches run the campaign's steady state."""
+    from shipgnc.core.compiled_step import step_for
+    from shipgnc.core.scenario import parse_scenario
+    from shipgnc.research.campaign_runner import _nominal_plant
+    scenario = parse_scenario(case.scenario)
+    step_for(_nominal_plant(scenario), scenario.simulation.control_period_s,
+             scenario.simulation.substeps).batch_function(1, 0, True)
+
+
 def memory_child(runs: int) -> None:
     """Run the memory spec with ``runs`` runs into a temporary directory; print JSON with ru_maxrss."""
     import resource
@@ -96,6 +107,7 @@ def main(quick: bool = False) -> str:
     # are loaded, the designs read, before anything is timed
     run_task(cases[n_batch:2 * n_batch])
     run_case(cases[-1])
+    _build_lane_step(cases[0])
     # interleaved rounds: a round of single runs, then a batch, so that a change in the speed of
     # this (shared, virtual) machine, which comes and goes over tens of seconds, hits both paths
     rounds = 2 if quick else 4

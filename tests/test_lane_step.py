@@ -79,3 +79,24 @@ def test_every_plant_lane_step_is_the_compiled_step_bit_for_bit(name):
     single = entry.function(0, True)
     want = np.array(single.map(rows)(x.T, u.T)).T
     np.testing.assert_array_equal(_bits(out), _bits(want))
+
+
+@needs_cc
+def test_auto_builds_the_lane_step_once_it_pays(tmp_path, monkeypatch):
+    """mode "auto": the CasADi map until the entry has stepped LANES_AFTER_STEPS ship-steps (a
+    sweep over plant parameter sets builds no lane library), then the lane step; a library
+    already in the cache is taken at once."""
+    from shipgnc.core import compiled_step
+    monkeypatch.setenv("SHIPGNC_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setattr(compiled_step, "COMPILE_AFTER_STEPS", 1_000)   # the single step compiles at once
+    monkeypatch.setattr(compiled_step, "LANES_AFTER_STEPS", 3_000)
+    plant = make_plant("nomoto")
+    entry = compiled_step.StepEntry(plant, 0.1, 2)
+    first, _ = entry.batch_function(8, 1_000, "auto")
+    assert entry.compiled is not None and not isinstance(first, lane_step.LaneStep)
+    assert not list((tmp_path / "cache" / "compiled").glob("*lanes*.so"))
+    entry.batch_function(8, 1_000, "auto")
+    later, _ = entry.batch_function(8, 1_000, "auto")   # 3 000 ship-steps reached
+    assert isinstance(later, lane_step.LaneStep)
+    fresh = compiled_step.StepEntry(plant, 0.1, 2)        # another process, same cache
+    assert isinstance(fresh.batch_function(8, 1, "auto")[0], lane_step.LaneStep)

@@ -46,6 +46,9 @@ import numpy as np
 COMPILE_FLAGS = ("-O3",)
 #: steps (summed over uses in one process) after which ``mode="auto"`` compiles
 COMPILE_AFTER_STEPS = 200_000
+#: ship-steps of one entry after which ``mode="auto"`` builds its lane step (about 2 s to build,
+#: about 0.2 us saved a ship-step)
+LANES_AFTER_STEPS = 10_000_000
 COMPILE_MODES = (True, False, "auto")
 #: ships a compiled batch step advances in one C loop (the batched simulator pads to a multiple)
 BATCH_CHUNK = 16
@@ -224,6 +227,7 @@ class StepEntry:
         self._chunk_failed = False
         self.lanes = None                       # the lane step (shipgnc.core.lane_step), once checked
         self._lanes_failed = False
+        self._lanes_looked_up = False
         self.steps = 0
         self._looked_up = False
         self._build_failed = False
@@ -258,9 +262,15 @@ class StepEntry:
             return self.vm.map(n_ships, "serial"), n_ships
         n_chunks = -(-n_ships // BATCH_CHUNK)
         if self.lanes is None and not self._lanes_failed:
-            from shipgnc.core.lane_step import lane_function   # it builds on this module
-            self.lanes = lane_function(self.vm, single, *_envelope_samples(self.plant))
-            self._lanes_failed = self.lanes is None
+            # a cached lane library is taken at once; a new one is built when asked (mode True)
+            # or once this entry has stepped LANES_AFTER_STEPS ship-steps (its build, 1-3 s, then
+            # pays for itself; a sweep over plant parameter sets builds none)
+            build = mode is True or self.steps >= LANES_AFTER_STEPS
+            if build or not self._lanes_looked_up:
+                from shipgnc.core.lane_step import lane_function   # it builds on this module
+                self._lanes_looked_up = True
+                self.lanes = lane_function(self.vm, single, *_envelope_samples(self.plant), build=build)
+                self._lanes_failed = self.lanes is None and build
         if self.lanes is not None:
             from shipgnc.core.lane_step import LaneStep
             return LaneStep(self.lanes, n_chunks * BATCH_CHUNK), n_chunks * BATCH_CHUNK

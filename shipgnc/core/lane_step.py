@@ -19,7 +19,10 @@ CasADi operation not translated here, the batched simulator keeps the compiled C
 2-core Xeon: 1.5-2.3x the compiled map on the five built-in plants (``make bench``).
 
 The library is cached, locked, hash-checked and probed like the compiled step
-(:func:`shipgnc.core.compiled_step.cached_library`).
+(:func:`shipgnc.core.compiled_step.cached_library`). It takes 1-3 s to build, so in
+``mode="auto"`` :class:`~shipgnc.core.compiled_step.StepEntry` builds it only after
+:data:`~shipgnc.core.compiled_step.LANES_AFTER_STEPS` ship-steps of a plant (a cached one is
+used at once).
 """
 from __future__ import annotations
 
@@ -170,7 +173,7 @@ def lane_function(vm: ca.Function, reference: ca.Function, samples: np.ndarray, 
     samples, inputs : ndarray
         (m, nx) states and (m, nu) inputs (m a multiple of :data:`LANES`) on which both must agree.
     build : bool
-        Compile when not cached.
+        Compile when not cached (False: only a cached library is used).
     """
     source = lane_source(vm)
     if source is None:
