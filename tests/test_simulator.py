@@ -79,3 +79,66 @@ def test_same_seed_same_result():
     a, b = simulate(sc, make_controller("vf-smc"), seed=7), simulate(sc, make_controller("vf-smc"), seed=7)
     assert np.array_equal(a.states, b.states)
     assert a.metadata["seed"] == 7 and a.metadata["versions"]["casadi"]
+
+
+class ChangingInfo(Constant):
+    """Info whose keys change: 'a' every step, 'b' only on even steps, 'c' instead of 'b' on
+    steps that are multiples of 3 and odd (same count, other key), one dict object reused."""
+
+    name = "changing-info"
+
+    def reset(self, scenario, plant, seed=None):
+        super().reset(scenario, plant, seed)
+        self.shared = {}
+
+    def __call__(self, t, obs):
+        command, _ = super().__call__(t, obs)
+        k = self.calls - 1
+        info = self.shared   # the same object every step, mutated: the loop must copy it
+        info.clear()
+        info["a"] = float(k)
+        if k % 2 == 0:
+            info["b"] = 10.0 * k
+        elif k % 3 == 0:
+            info["c"] = -1.0 * k
+        return command, info
+
+
+def test_info_series_with_changing_keys_and_a_reused_dict():
+    sc = straight_scenario("nomoto", offset_m=0.0, duration_s=2.0)
+    res = simulate(sc, ChangingInfo(0.1))
+    steps = np.arange(res.n - 1)
+    assert list(res.info) == ["a", "b", "c"]    # in the order the keys first appear
+    np.testing.assert_array_equal(res.info["a"][:-1], steps)
+    b, c = res.info["b"][:-1], res.info["c"][:-1]
+    even, odd3 = steps % 2 == 0, (steps % 2 == 1) & (steps % 3 == 0)
+    np.testing.assert_array_equal(b[even], 10.0 * steps[even])
+    assert np.all(np.isnan(b[~even]))
+    np.testing.assert_array_equal(c[odd3], -1.0 * steps[odd3])
+    assert np.all(np.isnan(c[~odd3]))
+
+
+def test_info_series_with_the_same_keys_in_another_order():
+    class Reordered(Constant):
+        def __call__(self, t, obs):
+            command, _ = super().__call__(t, obs)
+            k = float(self.calls)
+            return command, ({"x": k, "y": -k} if self.calls % 2 else {"y": -k, "x": k})
+    res = simulate(straight_scenario("nomoto", offset_m=0.0, duration_s=1.0), Reordered(0.1))
+    np.testing.assert_array_equal(res.info["x"][:-1], np.arange(1, res.n))
+    np.testing.assert_array_equal(res.info["y"][:-1], -np.arange(1, res.n))
+
+
+def test_info_series_with_as_many_keys_but_other_ones():
+    class Swapped(Constant):
+        def __call__(self, t, obs):
+            command, _ = super().__call__(t, obs)
+            k = float(self.calls)
+            return command, ({"x": k, "y": -k} if self.calls % 2 else {"x": k, "z": 2 * k})
+    res = simulate(straight_scenario("nomoto", offset_m=0.0, duration_s=1.0), Swapped(0.1))
+    calls = np.arange(1, res.n)
+    np.testing.assert_array_equal(res.info["x"][:-1], calls)
+    y, z = res.info["y"][:-1], res.info["z"][:-1]
+    np.testing.assert_array_equal(y[calls % 2 == 1], -calls[calls % 2 == 1])
+    np.testing.assert_array_equal(z[calls % 2 == 0], 2 * calls[calls % 2 == 0])
+    assert np.all(np.isnan(y[calls % 2 == 0])) and np.all(np.isnan(z[calls % 2 == 1]))

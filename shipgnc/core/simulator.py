@@ -21,8 +21,8 @@ from __future__ import annotations
 import functools
 import importlib.metadata
 import itertools
-import operator
 import math
+import operator
 import platform
 import time as _time
 from typing import Any
