@@ -31,10 +31,6 @@ import math
 from shipgnc.models.nomoto import PAPER_NOMOTO, NomotoParams
 
 
-TWO_PI = 2 * math.pi
-_remainder = math.remainder
-
-
 class HeadingSMC:
     """Heading autopilot of eq. (10). Parameters in SI (rad, s); see the module docstring."""
 
@@ -71,11 +67,11 @@ class HeadingSMC:
         if self.psi_ref is None:
             self.psi_ref, self.r_ref = psi, r
         w, dt = self.omega_ref, self.dt
-        acc = w * w * _remainder(psi_d - self.psi_ref, TWO_PI) - 2.0 * w * self.r_ref
+        acc = w * w * math.remainder(psi_d - self.psi_ref, math.tau) - 2.0 * w * self.r_ref
         r_new = min(max(self.r_ref + acc * dt, -self.r_ref_max), self.r_ref_max)
         acc = (r_new - self.r_ref) / dt
         self.r_ref = r_new
-        self.psi_ref = _remainder(self.psi_ref + r_new * dt, TWO_PI)
+        self.psi_ref = math.remainder(self.psi_ref + r_new * dt, math.tau)
         return self.psi_ref, r_new, acc
 
     def __call__(self, psi: float, r: float, psi_d: float) -> tuple[float, dict]:
@@ -84,7 +80,7 @@ class HeadingSMC:
             psi_d, r_d, r_d_dot = self._reference(psi, r, psi_d)
         else:
             r_d = r_d_dot = 0.0
-        err = _remainder(psi - psi_d, TWO_PI)
+        err = math.remainder(psi - psi_d, math.tau)
         z = self.z
         sigma = r_d - 2.0 * lam * err - lam * lam * z
         sigma_dot = r_d_dot - 2.0 * lam * (r - r_d) - lam * lam * err

@@ -31,7 +31,6 @@ from shipgnc.controllers.obstacle_field import AvoidanceSettings, ObstacleField
 from shipgnc.core.path import PathTracker
 
 HALF_PI = 0.5 * math.pi
-TWO_PI = 2.0 * math.pi
 
 
 def theta_paper(y_e: float) -> float:
@@ -119,5 +118,5 @@ class VectorFieldGuidance:
             chi_d = chi_v + psi_r
             if near:
                 U_d = self.speed * self.settings.slow_speed_ratio
-        psi_d = math.remainder(chi_d - beta, TWO_PI)
+        psi_d = math.remainder(chi_d - beta, math.tau)
         return psi_d, U_d, info

@@ -57,7 +57,6 @@ OBSERVATION_FIELDS = Observation._fields
 #: runs every control step)
 _new_observation = tuple.__new__
 _FLOAT = np.dtype(float)
-_TWO_PI = 2 * math.pi
 
 
 def observation(px, py, psi, u, v, r, delta, n, current_ned_mps) -> Observation:
@@ -65,7 +64,7 @@ def observation(px, py, psi, u, v, r, delta, n, current_ned_mps) -> Observation:
     from the kinematics, eq. (5), in ``math`` (the scalar twin of ``ground_speed_and_drift``)."""
     gx, gy, _ = kinematics(psi, u, v, r, current_ned_mps)
     speed = math.hypot(gx, gy)
-    beta = math.remainder(math.atan2(gy, gx) - psi, _TWO_PI) if speed > 1e-9 else 0.0
+    beta = math.remainder(math.atan2(gy, gx) - psi, math.tau) if speed > 1e-9 else 0.0
     return _new_observation(Observation, (px, py, psi, u, v, r, speed, beta, delta, n))
 
 

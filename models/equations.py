@@ -23,8 +23,6 @@ import math
 
 import numpy as np
 
-_TWO_PI = 2.0 * math.pi
-
 
 def nomoto_rate(r, delta, T_s, K_per_s, n3_s2_per_rad2=0.0, n1=1.0, b0_rad_s=0.0):
     """Yaw acceleration r_dot of the first-order nonlinear Nomoto model.
@@ -115,7 +113,7 @@ def ground_speed_and_drift(psi, u, v, current_ned_mps=(0.0, 0.0)):
     # wrapped as math.remainder(chi - psi, 2 pi) wraps the scalar observation: round half to even,
     # exact for |chi - psi| <= 3 pi (then d - 2 pi n is exact), within an ulp of |d| beyond
     d = chi - psi
-    beta = np.where(speed > 1e-9, d - _TWO_PI * np.rint(d / _TWO_PI), 0.0)
+    beta = np.where(speed > 1e-9, d - math.tau * np.rint(d / math.tau), 0.0)
     return speed, beta
 
 
