@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from shipgnc.core import lane_step
-from shipgnc.core.compiled_step import _envelope_samples, c_compiler, compiled_function, step_for
+from shipgnc.core.compiled_step import c_compiler, compiled_function, step_for
 from shipgnc.core.registry import make_plant, plant_names
 
 needs_cc = pytest.mark.skipif(c_compiler() is None, reason="no C compiler")
@@ -66,7 +66,7 @@ def test_every_plant_lane_step_is_the_compiled_step_bit_for_bit(name):
     entry = step_for(plant, 0.1, 2)
     fn, rows = entry.batch_function(150, 10 ** 7, True)   # padded to 160 rows
     assert isinstance(fn, lane_step.LaneStep), "the lane step was not accepted for a built-in plant"
-    x, u = _envelope_samples(plant, 4 * 40)
+    x, u = lane_step.envelope_samples(plant, 4 * 40)
     rng = np.random.default_rng(99)
     x = x * rng.uniform(0.2, 3.0, x.shape)
     assert rows == x.shape[0] == 160

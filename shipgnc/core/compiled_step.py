@@ -31,7 +31,6 @@ from __future__ import annotations
 import contextlib
 import functools
 import hashlib
-import math
 import os
 import shutil
 import subprocess
@@ -41,7 +40,6 @@ import warnings
 from pathlib import Path
 
 import casadi as ca
-import numpy as np
 
 COMPILE_FLAGS = ("-O3",)
 #: steps (summed over uses in one process) after which ``mode="auto"`` compiles
@@ -267,9 +265,9 @@ class StepEntry:
             # pays for itself; a sweep over plant parameter sets builds none)
             build = mode is True or self.steps >= LANES_AFTER_STEPS
             if build or not self._lanes_looked_up:
-                from shipgnc.core.lane_step import lane_function   # it builds on this module
+                from shipgnc.core.lane_step import envelope_samples, lane_function   # it builds on this module
                 self._lanes_looked_up = True
-                self.lanes = lane_function(self.vm, single, *_envelope_samples(self.plant), build=build)
+                self.lanes = lane_function(self.vm, single, *envelope_samples(self.plant), build=build)
                 self._lanes_failed = self.lanes is None and build
         if self.lanes is not None:
             from shipgnc.core.lane_step import LaneStep
@@ -283,21 +281,6 @@ class StepEntry:
             return single.map(n_ships, "serial"), n_ships
         return self.chunk.map(n_chunks, "serial"), n_chunks * BATCH_CHUNK
 
-
-def _envelope_samples(plant, rows: int = 64) -> tuple[np.ndarray, np.ndarray]:
-    """States and inputs spread over ``plant``'s envelope (seeded): where a lane step must equal
-    the step it replaces. Speeds at Froude numbers 0.02-0.25, any heading, turning, every
-    state perturbed, inputs anywhere within the actuator limits."""
-    rng = np.random.default_rng(20261215)
-    length = float(plant.hull_length_m)
-    speeds = rng.uniform(0.02, 0.25, rows) * math.sqrt(9.81 * length)
-    x = np.array([plant.initial_state(0.0, 0.0, float(psi), float(u), float(r)) for psi, u, r in
-                  zip(rng.uniform(-math.pi, math.pi, rows), speeds, rng.uniform(-0.3, 0.3, rows) * speeds / length)],
-                 dtype=float).reshape(rows, -1)
-    x = x + rng.normal(0.0, 0.05, x.shape) * (np.abs(x) + 0.01)
-    lo, hi = plant.input_bounds()
-    u = rng.uniform(np.asarray(lo, float), np.asarray(hi, float), (rows, len(lo)))
-    return x, u
 
 
 @functools.lru_cache(maxsize=64)

@@ -27,6 +27,7 @@ used at once).
 from __future__ import annotations
 
 import ctypes
+import math
 import warnings
 
 import casadi as ca
@@ -203,3 +204,19 @@ def _write(tmp: str, name: str, source: str) -> str:
     with open(path, "w") as fh:
         fh.write(source)
     return path
+
+
+def envelope_samples(plant, rows: int = 64) -> tuple[np.ndarray, np.ndarray]:
+    """States and inputs spread over ``plant``'s envelope (seeded): where a lane step must equal
+    the step it replaces. Speeds at Froude numbers 0.02-0.25, any heading, turning, every
+    state perturbed, inputs anywhere within the actuator limits."""
+    rng = np.random.default_rng(20261215)
+    length = float(plant.hull_length_m)
+    speeds = rng.uniform(0.02, 0.25, rows) * math.sqrt(9.81 * length)
+    x = np.array([plant.initial_state(0.0, 0.0, float(psi), float(u), float(r)) for psi, u, r in
+                  zip(rng.uniform(-math.pi, math.pi, rows), speeds, rng.uniform(-0.3, 0.3, rows) * speeds / length)],
+                 dtype=float).reshape(rows, -1)
+    x = x + rng.normal(0.0, 0.05, x.shape) * (np.abs(x) + 0.01)
+    lo, hi = plant.input_bounds()
+    u = rng.uniform(np.asarray(lo, float), np.asarray(hi, float), (rows, len(lo)))
+    return x, u
