@@ -3,10 +3,11 @@
 CasADi's generated C evaluates one ship's RK4 step as straight-line scalar code; mapped over a
 batch it repeats that code ship by ship, so the CPU's vector units idle. Here the step's SX
 algorithm (the same instructions, in the same order) is written out again with every work
-variable an array of :data:`LANES` ships and every instruction a loop over them, which the C
-compiler turns into vector instructions (AVX-512, AVX2 or SSE2: ``target_clones`` on GCC picks
-the widest the CPU has when the library is loaded). Sines and cosines stay calls to the scalar
-libm, so every value is the one the scalar code computes:
+variable an array of :data:`LANES` ships; each run of instructions between libm calls is one
+loop over the ships, which the C compiler turns into vector instructions (AVX-512, AVX2 or
+SSE2: ``target_clones`` on GCC picks the widest the CPU has when the library is loaded). Sines,
+cosines and the other libm calls stay scalar, each in a loop of its own, so every value is the
+one the scalar code computes:
 
 * ``-ffp-contract=off``: no fused multiply-add (it would round differently);
 * ``-fno-math-errno``: ``sqrt`` becomes the vector instruction (correctly rounded either way);
@@ -52,9 +53,10 @@ _UNARY = {"ASSIGN": "{a}", "NEG": "(-{a})", "SQ": "{a}*{a}", "TWICE": "2.*{a}", 
           "FLOOR": "floor({a})", "CEIL": "ceil({a})", "NOT": "(!{a})",
           "SIGN": "({a}<0?-1.:({a}>0?1.:{a}))"}
 
-#: libm functions GCC does not vectorise without a vector math library (exact ones: sqrt, fabs, floor, ceil)
-_SCALAR_CALLS = ("sin", "cos", "tan", "exp", "log", "tanh", "atan", "atan2", "pow", "fmin", "fmax", "fmod",
-                 "copysign")
+#: operations whose libm call GCC does not vectorise without a vector math library (sqrt, fabs,
+#: floor and ceil it turns into exact vector instructions)
+_SCALAR_CALLS = frozenset({"SIN", "COS", "TAN", "EXP", "LOG", "TANH", "ATAN", "ATAN2", "POW", "CONSTPOW",
+                           "FMIN", "FMAX", "FMOD", "COPYSIGN"})
 
 _PROBE = ("import sys, ctypes\n"
           "f = ctypes.CDLL(sys.argv[2]).step_lanes\n"
@@ -72,22 +74,23 @@ def lane_source(fn: ca.Function, lanes: int = LANES) -> str | None:
     if not fn.is_a("SXFunction") or fn.n_in() != 2 or fn.n_out() != 1 or max(fn.nnz_in(0), fn.nnz_out(0)) > 1000:
         return None   # (the probe's buffer holds LANES rows of up to 1000 values)
     nx, nu, nout = fn.nnz_in(0), fn.nnz_in(1), fn.nnz_out(0)
-    body, used = [], set()
-    loop = ""
+    body, used = [], set()   # body: (C statement for lane j, is it a call GCC cannot vectorise)
     for k in range(fn.n_instructions()):
         op, out, arg = _OP.get(fn.instruction_id(k)), fn.instruction_output(k), fn.instruction_input(k)
         if op == "INPUT":
             src, stride = ("x", nx) if arg[0] == 0 else ("u", nu)
-            body.append(f"{loop}w{out[0]}[j] = {src}[j * {stride} + {arg[1]}];")
+            body.append((f"w{out[0]}[j] = {src}[j * {stride} + {arg[1]}];", False))
         elif op == "OUTPUT":
-            body.append(f"{loop}out[j * {nout} + {out[1]}] = w{arg[0]}[j];")
+            body.append((f"out[j * {nout} + {out[1]}] = w{arg[0]}[j];", False))
             continue
         elif op == "CONST":
-            body.append(f"{loop}w{out[0]}[j] = {float(fn.instruction_constant(k)).hex()};")
+            body.append((f"w{out[0]}[j] = {float(fn.instruction_constant(k)).hex()};", False))
         elif op in _BINARY:
-            body.append(f"{loop}w{out[0]}[j] = " + _BINARY[op].format(a=f"w{arg[0]}[j]", b=f"w{arg[1]}[j]") + ";")
+            expr = _BINARY[op].format(a=f"w{arg[0]}[j]", b=f"w{arg[1]}[j]")
+            body.append((f"w{out[0]}[j] = {expr};", op in _SCALAR_CALLS))
         elif op in _UNARY:
-            body.append(f"{loop}w{out[0]}[j] = " + _UNARY[op].format(a=f"w{arg[0]}[j]") + ";")
+            expr = _UNARY[op].format(a=f"w{arg[0]}[j]")
+            body.append((f"w{out[0]}[j] = {expr};", op in _SCALAR_CALLS))
         else:
             return None
         used.add(out[0])
@@ -96,8 +99,8 @@ def lane_source(fn: ca.Function, lanes: int = LANES) -> str | None:
     # consecutive instructions share one loop over the lanes, which the compiler vectorises;
     # a libm call it cannot vectorise (sin, cos, fmin, ...) gets a loop of its own
     groups, current = [], []
-    for stmt in body:
-        if any(f"{c}(" in stmt for c in _SCALAR_CALLS):
+    for stmt, scalar_call in body:
+        if scalar_call:
             if current:
                 groups.append(current)
             groups.append([stmt])
