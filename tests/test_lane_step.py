@@ -24,12 +24,17 @@ def _every_operation():
              ca.logic_or(a > b, c > d), ca.if_else(a < c, b * d, 0), ca.fmod(a, b), -a, ca.sqrt(ca.fabs(b)),
              ca.sin(a), ca.cos(b), ca.tan(c), ca.exp(d), ca.log(ca.fabs(a) + 1), ca.tanh(b), ca.atan(c),
              ca.floor(a), ca.ceil(b), ca.logic_not(a < b), ca.sign(c - 0.25), 2 * a, 1 / b, a * a,
-             p * ca.sin(q) + 0.1, q / (1 + p * p)]
+             ca.copysign(a, c - 0.25), ca.fabs(d) ** 2.5, p * ca.sin(q) + 0.1, q / (1 + p * p)]
     return ca.Function("every_op", [x, u], [ca.vertcat(*terms)])
 
 
 def test_every_operation_is_translated():
-    src = lane_step.lane_source(_every_operation())
+    fn = _every_operation()
+    used = {lane_step._OP[fn.instruction_id(k)] for k in range(fn.n_instructions())}
+    # every translated operation appears (ASSIGN aside: CasADi emits it for no expression built
+    # here; its C is the operand itself)
+    assert (set(lane_step._BINARY) | set(lane_step._UNARY)) - used == {"ASSIGN"}
+    src = lane_step.lane_source(fn)
     assert src is not None and "step_lanes" in src
 
 
