@@ -18,8 +18,8 @@ import numpy as np
 
 from shipgnc.controllers.obstacle_field import HEAD_ON_TOLERANCE_M, LATCH_THRESHOLD_RAD, ObstacleField
 from shipgnc.controllers.velocity_obstacle import ConflictDomain
+from shipgnc.models.equations import remainder_2pi
 
-TWO_PI = 2.0 * math.pi
 HALF_PI = 0.5 * math.pi
 
 
@@ -27,9 +27,8 @@ def _col(values, dtype=float) -> np.ndarray:
     return np.array(list(values), dtype=dtype)
 
 
-def wrap(a):
-    """IEEE remainder of ``a`` by 2 pi, elementwise: ``math.remainder(a, 2 pi)`` for arrays (rad)."""
-    return a - TWO_PI * np.rint(a / TWO_PI)
+#: IEEE remainder of an array of angles by 2 pi (rad), the scalar laws' ``math.remainder``
+wrap = remainder_2pi
 
 
 #: AvoidanceSettings fields whose every value the batched field reproduces

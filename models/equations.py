@@ -85,6 +85,13 @@ def kinematics(psi, u, v, r, current_ned_mps=(0.0, 0.0), lib=math):
     return (u * c - v * s + current_ned_mps[0], u * s + v * c + current_ned_mps[1], r)
 
 
+def remainder_2pi(a):
+    """``math.remainder(a, 2 pi)`` elementwise for NumPy arrays (rad): wrapped to [-pi, pi],
+    round half to even; exact for |a| <= 3 pi (then a - 2 pi n is exact), within an ulp of |a|
+    beyond."""
+    return a - math.tau * np.rint(a / math.tau)
+
+
 def ground_speed_and_drift(psi, u, v, current_ned_mps=(0.0, 0.0)):
     """Speed over ground and drift (crab) angle from the kinematics, floats or arrays (NumPy).
 
@@ -110,10 +117,8 @@ def ground_speed_and_drift(psi, u, v, current_ned_mps=(0.0, 0.0)):
     vx, vy, _ = kinematics(psi, u, v, 0.0, current_ned_mps, lib=np)
     speed = np.hypot(vx, vy)
     chi = np.arctan2(vy, vx)
-    # wrapped as math.remainder(chi - psi, 2 pi) wraps the scalar observation: round half to even,
-    # exact for |chi - psi| <= 3 pi (then d - 2 pi n is exact), within an ulp of |d| beyond
-    d = chi - psi
-    beta = np.where(speed > 1e-9, d - math.tau * np.rint(d / math.tau), 0.0)
+    # wrapped as math.remainder wraps the scalar observation's drift angle
+    beta = np.where(speed > 1e-9, remainder_2pi(chi - psi), 0.0)
     return speed, beta
 
 

@@ -9,6 +9,7 @@ import math
 import numpy as np
 
 from shipgnc.core.encounter_metrics import encounter_summary
+from shipgnc.models.equations import remainder_2pi
 
 CONVERGENCE_BAND_M = 0.05
 
@@ -139,7 +140,6 @@ def heading_lag_s(result, max_lag_s: float = 60.0) -> float:
     if bound is not None:
         # exact means for the candidate shifts in blocks (most promising first), all finite here
         idx = np.arange(n)
-        two_pi = 2.0 * math.pi
         starts = [0, 4] + list(range(20, len(shifts), 16))   # a small first block: usually enough
         for start, stop in zip(starts, starts[1:] + [len(shifts)]):
             block = np.asarray(shifts[start:stop])
@@ -148,7 +148,7 @@ def heading_lag_s(result, max_lag_s: float = 60.0) -> float:
             j = idx[None, :] + block[:, None]
             valid = j < n
             diff = psi[np.minimum(j, n - 1)] - psi_d[None, :]
-            e = diff - two_pi * np.rint(diff / two_pi)          # wrap to [-pi, pi]
+            e = remainder_2pi(diff)          # wrap to [-pi, pi]
             rms_block = np.where(valid, e * e, 0.0).sum(axis=1) / valid.sum(axis=1)
             done = False
             for m, rms in zip(block.tolist(), rms_block.tolist()):
