@@ -139,11 +139,12 @@ def simulate_batch(scenarios: Sequence[Scenario], controller, plant, *, seeds: S
     nx, nu = plant.nx, plant.nu
     n_steps = np.array([int(math.floor(sc.duration_s / h + 1e-9)) for sc in scenarios])
     horizon = int(n_steps.max())
-    states = np.empty((horizon + 1, n, nx))
-    commands = np.zeros((horizon + 1, n, nu))
+    # ship-major, so that each run's rows are contiguous and its Result takes views (no copies)
+    states = np.empty((n, horizon + 1, nx))
+    commands = np.zeros((n, horizon + 1, nu))
     xa = np.array([plant.initial_state(*sc.initial_position_m, sc.initial_heading_rad, sc.initial_speed_mps,
                                        sc.initial_yaw_rate_rad_s) for sc in scenarios], dtype=float).reshape(n, nx)
-    states[0] = xa
+    states[:, 0] = xa
     lo, hi = plant.input_bounds()
     step, rows = step_for(plant, h, substeps).batch_function(n, n * horizon, compile_step)
     # (rows, nx) row-major is CasADi's (nx, rows) column-major: the buffers see the arrays as they
@@ -189,16 +190,16 @@ def simulate_batch(scenarios: Sequence[Scenario], controller, plant, *, seeds: S
                 active &= ~bad
             np.minimum(np.maximum(d, lo[0]), hi[0], out=ubuf[:n, 0])
             np.minimum(np.maximum(nc, lo[1]), hi[1], out=ubuf[:n, 1])
-            commands[k] = ubuf[:n]
+            commands[:, k] = ubuf[:n]
             for key, value in info.items():
                 if info_keys is not None and key not in info_keys:
                     continue
                 arr = info_store.get(key)
                 if arr is None:
-                    arr = info_store[key] = np.full((horizon + 1, n), np.nan)
-                arr[k] = value
+                    arr = info_store[key] = np.full((n, horizon + 1), np.nan)
+                arr[:, k] = value
             buffers[which][1]()
-            states[k + 1] = nxt[:n]
+            states[:, k + 1] = nxt[:n]
             cur, nxt, which = nxt, cur, 1 - which
             x, y = obs["x"], obs["y"]
             dist = np.hypot(x - end[:, 0], y - end[:, 1])
@@ -214,10 +215,6 @@ def simulate_batch(scenarios: Sequence[Scenario], controller, plant, *, seeds: S
     wall = (_time.perf_counter() - wall0) / n
 
     plant_description = plant.describe()
-    # ship-major copies, so that each run's rows are contiguous (one copy of the batch, not N strided ones)
-    states = np.ascontiguousarray(states.transpose(1, 0, 2))
-    commands = np.ascontiguousarray(commands.transpose(1, 0, 2))
-    info_store = {key: np.ascontiguousarray(arr.T) for key, arr in info_store.items()}
     # every run's observation in one call (the same function finish_run would call run by run)
     with np.errstate(all="ignore"):
         observed_all = {key: np.asarray(v).reshape(n, horizon + 1)
@@ -226,10 +223,11 @@ def simulate_batch(scenarios: Sequence[Scenario], controller, plant, *, seeds: S
     for i, sc in enumerate(scenarios):
         m = int(last[i]) + 1
         keys = controller.info_keys(i)
-        info_i = {key: info_store[key][i, :m].copy() for key in keys if key in info_store}
-        results.append(finish_run(sc, plant, states[i, :m].copy(), commands[i, :m].copy(), info_i, int(last[i]),
+        # views of run i's own rows (contiguous): finish_run writes only into row m - 1 of its run
+        info_i = {key: info_store[key][i, :m] for key in keys if key in info_store}
+        results.append(finish_run(sc, plant, states[i, :m], commands[i, :m], info_i, int(last[i]),
                                   status[i], message[i], success[i], wall, seed=seeds[i],
                                   controller_name=controller.name(i), controller_params=controller.describe(i),
                                   plant_description=plant_description,
-                                  observed={key: v[i, :m].copy() for key, v in observed_all.items()}))
+                                  observed={key: v[i, :m] for key, v in observed_all.items()}))
     return results

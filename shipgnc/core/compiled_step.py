@@ -23,8 +23,11 @@ which is what the batched simulator (:mod:`shipgnc.core.batch_simulator`) is bui
   compiles once. ``mode=True`` compiles now; ``mode=False`` never compiles.
 * No C compiler, or a compiler that fails: the virtual machine, with one warning.
 
-Flags ``-O3`` without ``-march=native`` or ``-ffast-math``: portable across the nodes of a
-cluster sharing one cache, and bitwise equal to the virtual machine in our tests.
+Flags ``-O3 -ffp-contract=off`` without ``-march=native`` or ``-ffast-math``: portable across the
+nodes of a cluster sharing one cache, and bitwise equal to the virtual machine in our tests.
+``-ffp-contract=off`` forbids fused multiply-adds, which GCC otherwise emits wherever the target
+has them (aarch64, or x86-64 with FMA flags), and which round once where the virtual machine
+rounds twice. A build is announced on stderr (one line; the library is cached afterwards).
 """
 from __future__ import annotations
 
@@ -41,7 +44,7 @@ from pathlib import Path
 
 import casadi as ca
 
-COMPILE_FLAGS = ("-O3",)
+COMPILE_FLAGS = ("-O3", "-ffp-contract=off")
 #: steps (summed over uses in one process) after which ``mode="auto"`` compiles
 COMPILE_AFTER_STEPS = 200_000
 #: ship-steps of one entry after which ``mode="auto"`` builds its lane step (about 2 s to build,
@@ -155,6 +158,7 @@ def cached_library(name: str, identity: str, write_source, load, probe, flags: t
                 return load(lib)
             except (RuntimeError, OSError):
                 pass
+        print(f"shipgnc: compiling {what} ({name}), once; cached in {root}", file=sys.stderr, flush=True)
         with tempfile.TemporaryDirectory(dir=root) as tmp:
             src = write_source(tmp)
             out = Path(tmp) / "lib.so"

@@ -109,10 +109,8 @@ class PathTracker:
         path = self.path
         k = self.k
         last = len(path._segments) - 1
-        while k < last:
-            _, s, _ = path.cross_track(x, y, k)
-            if s < path._segments[k][3] - self.switch_radius_m:
-                break
+        ye, s, gamma = path.cross_track(x, y, k)
+        while k < last and not s < path._segments[k][3] - self.switch_radius_m:
             k = self.k = k + 1
-        ye, _, gamma = path.cross_track(x, y, k)
+            ye, s, gamma = path.cross_track(x, y, k)
         return ye, gamma, k
