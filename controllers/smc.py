@@ -57,6 +57,7 @@ class HeadingSMC:
     def reset(self, dt_s: float, rudder_max_rad: float) -> None:
         self.z = 0.0          # integral of the heading error (rad s)
         self.dt = dt_s
+        self._two_lam, self._lam2 = 2.0 * self.lam, self.lam * self.lam
         self.rudder_max = rudder_max_rad
         self.psi_ref = None   # reference-model state, set from the first measurement
         self.r_ref = 0.0
@@ -75,15 +76,17 @@ class HeadingSMC:
         return self.psi_ref, r_new, acc
 
     def __call__(self, psi: float, r: float, psi_d: float) -> tuple[float, dict]:
-        m, lam = self.model, self.lam
+        m = self.model
         if self.use_reference:
             psi_d, r_d, r_d_dot = self._reference(psi, r, psi_d)
         else:
             r_d = r_d_dot = 0.0
         err = math.remainder(psi - psi_d, math.tau)
         z = self.z
-        sigma = r_d - 2.0 * lam * err - lam * lam * z
-        sigma_dot = r_d_dot - 2.0 * lam * (r - r_d) - lam * lam * err
+        # 2 lam and lam^2 formed once (Python multiplies left to right: the same floats)
+        two_lam, lam2 = self._two_lam, self._lam2
+        sigma = r_d - two_lam * err - lam2 * z
+        sigma_dot = r_d_dot - two_lam * (r - r_d) - lam2 * err
         s = r - sigma
         q = s / self.phi   # sat(s / phi) = s / phi clipped to [-1, 1]
         q = -1.0 if q < -1.0 else 1.0 if q > 1.0 else q
@@ -114,11 +117,19 @@ class SpeedPI:
         self.lo, self.hi = float(lo[1]), float(hi[1])
         self.dt = dt_s
         self.z = 0.0
+        self._ff_U = self._ff_n = math.nan   # the last (U_d, feed-forward) pair; NaN never equals
+
+    def _feed_forward(self, U_d: float) -> float:
+        n_ff = self.ff(U_d)
+        self._ff_U, self._ff_n = U_d, n_ff
+        return n_ff
 
     def __call__(self, u: float, U_d: float) -> float:
         err = U_d - u
         z = self.z
-        n = self.ff(U_d) + self.kp * err + self.ki * z
+        # the feed-forward of the last reference speed, without the cache's hashing (same float)
+        n_ff = self._ff_n if U_d == self._ff_U else self._feed_forward(U_d)
+        n = n_ff + self.kp * err + self.ki * z
         lo, hi = self.lo, self.hi
         if (lo < n < hi) or (n >= hi and err < 0) or (n <= lo and err > 0):
             self.z = z + err * self.dt
