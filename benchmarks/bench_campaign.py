@@ -6,7 +6,10 @@
    single-run loop) against :func:`run_task`, which steps them together with the batched
    simulator. CPU time of this process, in interleaved rounds (single runs, then a batch, four
    times), so the ratio is measured in one run and little affected by other jobs or by the
-   speed of a virtual machine changing while it runs.
+   speed of a virtual machine changing while it runs. A third row, for reference, runs the same
+   rows with the single run as issue 11 measured it (:func:`issue_time_run_case`: the loop and
+   speed stage of that time, from bench_simulation), since the issue's own figures (2 700 runs a
+   minute sequential, a prototype about 17x faster) were taken against it.
 2. **Two cores.** ``run_campaign(..., "processes", workers=2)``: wall time including the pool's
    start-up, as runs per minute (the median of three campaigns, all three shown), and the rows
    checked equal to the one-core batched rows.
@@ -49,6 +52,21 @@ def _cases(n: int):
     draws = {"scenario.initial.heading_deg": distribution({"uniform": [-20.0, 20.0]}),
              "scenario.initial.position_m.1": distribution({"uniform": [-10.0, 10.0]})}
     return monte_carlo_cases(scenario_mapping("offset-start"), "vf-smc", n, draws, root_seed=2026)
+
+
+def issue_time_run_case(case) -> dict:
+    """:func:`~shipgnc.research.campaign_runner.run_case` with the single run of issue-11 time
+    (``previous_simulate`` and ``IssueTimeSpeedPI`` of bench_simulation); parsing, design and
+    metrics are today's, so it understates that time's cost."""
+    from shipgnc.benchmarks.bench_simulation import IssueTimeSpeedPI, previous_simulate
+    from shipgnc.core.scenario import parse_scenario
+    from shipgnc.research import campaign_runner as cr
+    scenario = parse_scenario(case.scenario, "case.scenario")
+    plant = cr.build_plant(scenario.plant, case.plant_params, scenario.current_ned_mps)
+    controller = cr.make_designed_controller(case.controller, scenario, cr._nominal_plant(scenario),
+                                             **dict(case.params))
+    controller.autopilot.speed = IssueTimeSpeedPI(**controller.autopilot.speed.params)
+    return cr._row(case, cr.run_id(case), previous_simulate(scenario, controller, plant, seed=case.seed))
 
 
 def _build_lane_step(case) -> None:
@@ -107,22 +125,27 @@ def main(quick: bool = False) -> str:
     # are loaded, the designs read, before anything is timed
     run_task(cases[n_batch:2 * n_batch])
     run_case(cases[-1])
+    issue_time_run_case(cases[-2])
     _build_lane_step(cases[0])
     # interleaved rounds: a round of single runs, then a batch, so that a change in the speed of
     # this (shared, virtual) machine, which comes and goes over tens of seconds, hits both paths
     rounds = 2 if quick else 4
     per_round = n_seq // rounds
-    single, batched, c_seq, c_batch = [], None, 0.0, 0.0
+    single, batched, c_seq, c_batch, c_issue, issue = [], None, 0.0, 0.0, 0.0, []
     for r in range(rounds):
         t0 = time.process_time()
         single += [run_case(c) for c in cases[r * per_round:(r + 1) * per_round]]
         c_seq += time.process_time() - t0
         t0 = time.process_time()
+        issue += [issue_time_run_case(c) for c in cases[r * per_round:(r + 1) * per_round]]
+        c_issue += time.process_time() - t0
+        t0 = time.process_time()
         batched = run_task(cases[:n_batch])
         c_batch += time.process_time() - t0
     n_seq = len(single)
-    t_seq, t_batch = c_seq / n_seq, c_batch / (rounds * n_batch)
+    t_seq, t_batch, t_issue = c_seq / n_seq, c_batch / (rounds * n_batch), c_issue / n_seq
     close = _same_rows(rows_frame(single), rows_frame(batched[:n_seq]))
+    issue_close = _same_rows(rows_frame(single), rows_frame(issue))
     pool_walls = []
     for _ in range(1 if quick else 3):   # the median of three campaigns (wall time varies with the machine)
         t0 = time.perf_counter()
@@ -136,6 +159,9 @@ def main(quick: bool = False) -> str:
     rows = [{"variant": "sequential single-run loop (run_case), 1 core", "runs": n_seq,
              "per run (ms)": 1e3 * t_seq, "runs/min": 60 / t_seq, "vs sequential": 1.0,
              "target": "", "rows": "reference"},
+            {"variant": "issue-time sequential loop (issue_time_run_case), 1 core, for reference", "runs": n_seq,
+             "per run (ms)": 1e3 * t_issue, "runs/min": 60 / t_issue, "vs sequential": t_seq / t_issue,
+             "target": f"batched: {t_issue / t_batch:.1f}x this row", "rows": "equal to 1e-9" if issue_close else "DIFFER"},
             {"variant": f"batched (run_task, {n_batch} ships), 1 core", "runs": rounds * n_batch,
              "per run (ms)": 1e3 * t_batch, "runs/min": 60 / t_batch, "vs sequential": ratio,
              "target": f">= 15x: {'met' if ratio >= 15 else 'MISSED'}",
