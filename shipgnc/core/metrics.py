@@ -96,6 +96,18 @@ def rudder_saturation_fraction(result, rudder_max_rad: float | None = None) -> f
     return float(np.mean(np.abs(dc) >= (1.0 - 1e-6) * rudder_max_rad))
 
 
+def _transform_length(minimum: int) -> int:
+    """The shortest length >= ``minimum`` of the form {1, 3, 5, 15} x 2^k: pocketfft's fastest
+    (at 1 801 samples, 1 920 takes two thirds of the time of next_fast_len's 1 815 = 3 5 11^2)."""
+    best = None
+    for odd in (1, 3, 5, 15):
+        length = odd
+        while length < minimum:
+            length *= 2
+        best = length if best is None else min(best, length)
+    return best
+
+
 def heading_lag_s(result, max_lag_s: float = 60.0) -> float:
     """Time by which the heading follows its reference (s): the shift tau in [0, max_lag_s]
     (one control period resolution) that minimises the RMS of wrap(psi(t + tau) - psi_d(t)).
@@ -122,7 +134,7 @@ def heading_lag_s(result, max_lag_s: float = 60.0) -> float:
         # shift at once). The exact mean is then evaluated only for shifts whose bound beats the
         # best so far: the same result as trying every shift, in O(n log n).
         import scipy.fft
-        size = scipy.fft.next_fast_len(n + max_shift)   # no circular wrap for shifts <= max_shift
+        size = _transform_length(n + max_shift)   # no circular wrap for shifts <= max_shift
         # rows exp(i psi), exp(2i psi), exp(i psi_d), exp(2i psi_d): cos/sin once, then squared
         # (a complex exp costs 3x as much; the bound's rounding stays far inside its 1e-9 slack)
         phases = np.empty((4, n), dtype=complex)
