@@ -186,25 +186,35 @@ class BatchedSMCStack:
         self.switch = _col(x.tracker.switch_radius_m for x in g)
         self.k = np.zeros(n, dtype=int)
         self.rows = np.arange(n)
+        self._segment_rows(self.k)
+
+    def _segment_rows(self, k) -> None:
+        """Every ship's current segment (x_k, y_k, cos, sin, length - switch, gamma_p), gathered
+        once per change of segment rather than every step."""
+        rows = self.rows
+        self.cur = (self.seg_x0[rows, k], self.seg_y0[rows, k], self.seg_c[rows, k], self.seg_s[rows, k],
+                    self.seg_len[rows, k] - self.switch, self.seg_gamma[rows, k])
 
     # --- one control step --------------------------------------------------------------------
     def _track(self, x, y):
         """PathTracker.update for every ship: (y_e, gamma_p, k), eq. (3)."""
-        rows, k = self.rows, self.k
+        k = self.k
+        x0, y0, c, s, end, gamma = self.cur
         while True:
             can = k < self.last_seg
             if not can.any():
                 break
-            dx, dy = x - self.seg_x0[rows, k], y - self.seg_y0[rows, k]
-            along = dx * self.seg_c[rows, k] + dy * self.seg_s[rows, k]
-            adv = can & ~(along < self.seg_len[rows, k] - self.switch)
+            dx, dy = x - x0, y - y0
+            along = dx * c + dy * s
+            adv = can & ~(along < end)
             if not adv.any():
                 break
             k = k + adv
+            self._segment_rows(k)
+            x0, y0, c, s, end, gamma = self.cur
         self.k = k
-        dx, dy = x - self.seg_x0[rows, k], y - self.seg_y0[rows, k]
-        ye = -dx * self.seg_s[rows, k] + dy * self.seg_c[rows, k]
-        return ye, self.seg_gamma[rows, k], k
+        dx, dy = x - x0, y - y0
+        return -dx * s + dy * c, gamma, k
 
     def _guidance(self, t, obs):
         x, y = obs["x"], obs["y"]
