@@ -40,9 +40,10 @@ def theta_paper(y_e: float) -> float:
 
 def vector_field_angle(y_e: float, delta_m: float, theta: float) -> float:
     """atan((|y_e|/Delta)^theta) in [0, pi/2) (rad), overflow-safe."""
-    if y_e == 0.0:
+    ratio = abs(y_e) / delta_m
+    if ratio == 0.0:   # y_e = 0, or so small that |y_e| / Delta underflows: the limit, 0
         return 0.0
-    exponent = theta * math.log(abs(y_e) / delta_m)
+    exponent = theta * math.log(ratio)
     if exponent > 700.0:
         return HALF_PI
     return math.atan(math.exp(exponent))

@@ -203,7 +203,7 @@ def _polygon_times_to_enter(domain: PolygonDomain, x: float, y: float, vx, vy) -
         cx, cy = domain.center_m
         return np.where((x - cx) * vx + (y - cy) * vy <= 0.0, 0.0, np.inf)
     den = n[:, 0][:, None] * vx[None, :] + n[:, 1][:, None] * vy[None, :]   # (edges, velocities)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):   # +-inf: never the binding edge
         ratio = num[:, None] / den
     t_in = np.max(np.where(den < 0.0, ratio, -np.inf), axis=0)
     t_out = np.min(np.where(den > 0.0, ratio, np.inf), axis=0)

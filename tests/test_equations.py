@@ -224,6 +224,12 @@ def test_vector_field_eq11_hand_values():
     assert vector_field_angle(0.0, 4.0, 1.0) == 0.0
     # far away: saturates at pi/2 without overflow
     assert vector_field_angle(5000.0, 4.0, theta_paper(5000.0)) == pytest.approx(math.pi / 2)
+    # so close that |y_e| / Delta underflows to 0 (a kvlcc2 run hit 'math domain error' there):
+    # the limit 0, as the batched twin's log(0) = -inf gives; just above, a tiny positive angle
+    for tiny in (5e-324, -5e-324, 1e-323):
+        assert vector_field_angle(tiny, 12.0, 1.0) == 0.0
+        assert vector_field_course(gamma, tiny, 12.0, 1.0) == gamma
+    assert 0.0 < vector_field_angle(1e-300, 12.0, 1.0) < 1e-300
 
 
 @pytest.mark.parametrize("ye", [-30.0, -3.0, -0.4, 0.01, 0.7, 2.0, 9.0, 40.0])
