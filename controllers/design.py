@@ -30,6 +30,16 @@ One design step a plant and speed (:func:`plant_design`), then one rule a contro
      4 with this rule; issue 11's Monte Carlo study found it). r_max,paper is the steady rate
      of the paper's design model at the same full rudder.
    * Vector field (eq. 11): Delta = R; LOS: look-ahead R (min R/2, max 2R).
+   * Waypoint switching (every SMC stack): switch_radius_m = the advance A of the 35 deg
+     turning circle, the wheel-over point of a 90 deg turn: the guidance takes up the next leg
+     one advance before the waypoint. The reach rule of the avoidance looks along the desired
+     velocity, which turns to the next leg only when the tracker switches; switching at the
+     waypoint itself let an obstacle across the next leg first be seen closer than the advance.
+     A stress run over multi-leg paths (2-3 turns of 20-120 deg, an obstacle across a leg with
+     its ConfP 0.5 L to 10 L after the waypoint, 33 layouts a plant on paper-tanker,
+     tanker-model, kvlcc2 and nomoto) collided in 9 of 132 designed runs with the switch at the
+     waypoint and in 1 of 132 with it at A (the factory controller given the same switch
+     radius: 5 and 0).
    * NMPC and LTV-MPC: the identified model as their internal prediction model.
 
 Designs are cached in-process, and on disk under ``cache_dir()/design`` keyed by a hash of the
@@ -60,7 +70,7 @@ from shipgnc.models.nomoto import PAPER_NOMOTO, NomotoParams
 from shipgnc.models.testlog import log_from_result
 
 #: bump when a rule changes: invalidates the on-disk cache
-DESIGN_VERSION = 2
+DESIGN_VERSION = 3
 PAPER_LAMBDA_RAD_S, PAPER_KD, PAPER_ETA_DEG_S = 0.1, 0.4, 1.0
 REFERENCE_OMEGA_PAPER_RAD_S = 0.3
 RATE_FRACTION = 0.8
@@ -90,7 +100,7 @@ class PlantDesign:
         Identified eq. (7) model.
     fit : dict
         Standard errors and heading RMS of the fit.
-    turning_radius_m, full_rudder_rate_rad_s, tactical_diameter_m : float
+    turning_radius_m, full_rudder_rate_rad_s, tactical_diameter_m, advance_m : float
         From the 35 deg turning circle.
     key : str
         Cache key (hash of plant parameters, speed, rule version).
@@ -103,6 +113,7 @@ class PlantDesign:
     turning_radius_m: float
     full_rudder_rate_rad_s: float
     tactical_diameter_m: float
+    advance_m: float
     key: str
 
     def to_dict(self) -> dict:
@@ -193,7 +204,8 @@ def _measure(plant, speed: float, key: str) -> PlantDesign:
                             "heading_rms_rad": fit.train_rms_rad_, "dt_s": dt},
                        turning_radius_m=0.5 * float(turn["steady_turning_diameter_m"]),
                        full_rudder_rate_rad_s=abs(float(turn["steady_turning_rate_rad_s"])),
-                       tactical_diameter_m=abs(float(turn["tactical_diameter_m"])), key=key)
+                       tactical_diameter_m=abs(float(turn["tactical_diameter_m"])),
+                       advance_m=abs(float(turn["advance_m"])), key=key)
 
 
 def _model_rate(model: NomotoParams, rudder_rad: float) -> float:
@@ -232,6 +244,7 @@ def controller_parameters(d: PlantDesign, controller: str, rudder_max_rad: float
     R = d.turning_radius_m
     if controller in SMC_CONTROLLERS:
         out = smc_parameters(d, rudder_max_rad)
+        out["switch_radius_m"] = d.advance_m   # the wheel-over point (module docstring)
         if controller == "vf-smc":
             out["delta_m"] = R
         else:
