@@ -149,11 +149,15 @@ def manoeuvre_scenario(plant, kind: str, speed_mps: float, duration_s: float, dt
                     description=f"ITTC {kind} test on {plant.name}")
 
 
+class ManoeuvreFailed(RuntimeError):
+    """A manoeuvre whose simulation failed numerically (diverged, non-finite): not bad input."""
+
+
 def _run(plant, kind, controller, settings, speed_mps, duration_s, dt_s, substeps):
     scenario = manoeuvre_scenario(plant, kind, speed_mps, duration_s, dt_s, substeps)
     result = simulate(scenario, controller, plant, seed=None)
     if not result.success:
-        raise ValueError(f"the {kind} test failed: {result.message}")
+        raise ManoeuvreFailed(f"the {kind} test failed: {result.message}")
     result.metadata["manoeuvre"] = {"kind": kind, "plant": plant.name, "settings": settings}
     return result
 

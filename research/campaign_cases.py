@@ -23,6 +23,8 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from shipgnc.core.params import as_float
+
 #: the largest campaign a spec may expand to (runs); larger studies are several specs
 MAX_RUNS = 1_000_000
 SPEC_KEYS = ("name", "scenario", "controller", "seed", "params", "plant_params", "sweep", "monte_carlo")
@@ -228,12 +230,15 @@ def distribution(spec: Mapping[str, Any], where: str = "distribution") -> Callab
     if kind not in ("uniform", "normal") or not (isinstance(args, (list, tuple)) and len(args) == 2) or \
             not all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in args):
         raise ValueError(f"{where}: {usage}, got {spec!r}")
-    a, b = float(args[0]), float(args[1])
+    a, b = as_float(args[0]), as_float(args[1])
     if not (math.isfinite(a) and math.isfinite(b)):
-        raise ValueError(f"{where}: {kind} bounds must be finite numbers, got {list(args)!r}")
+        raise ValueError(f"{where}: {kind} bounds must be finite numbers, got [{a:g}, {b:g}]")
     if kind == "uniform":
         if a > b:
             raise ValueError(f"{where}: uniform needs lo <= hi, got [{a:g}, {b:g}]")
+        if not math.isfinite(b - a):   # NumPy refuses a span beyond the largest double
+            raise ValueError(f"{where}: uniform span hi - lo must be finite (at most {np.finfo(float).max:g}), "
+                             f"got [{a:g}, {b:g}]")
         return lambda rng: float(rng.uniform(a, b))
     if b < 0:
         raise ValueError(f"{where}: normal std must be >= 0, got {b:g}")

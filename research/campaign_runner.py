@@ -213,6 +213,24 @@ def _terminate_pool(pool) -> None:
             pass
 
 
+def open_dask(address, n_workers: int, processes: bool = True):
+    """(client, cluster or None): a LocalCluster for ``address`` None or "local" (its workers
+    die with this process), else a client of the scheduler at ``address`` (ValueError naming
+    --dask if none answers). Close both with :func:`close_dask`."""
+    client, cluster = _dask_client(address, n_workers, processes)
+    if cluster is not None and processes:
+        client.run(_die_with, os.getpid())
+    return client, cluster
+
+
+def close_dask(client, cluster) -> None:
+    """Close what :func:`open_dask` opened."""
+    if client is not None:
+        client.close()
+    if cluster is not None:
+        cluster.close()
+
+
 def _dask_client(address, n_workers, processes):
     from distributed import Client, LocalCluster
     if address in (None, "local"):
@@ -297,10 +315,8 @@ def execute(tasks: Iterable[list[Case]], on_rows: Callable[[list[dict]], None], 
     own_cluster = None
     own_client = None
     if client is None:
-        own_client, own_cluster = _dask_client(dask_address, workers, dask_processes)
+        own_client, own_cluster = open_dask(dask_address, workers, dask_processes)
         client = own_client
-        if own_cluster is not None and dask_processes:
-            client.run(_die_with, os.getpid())
     try:
         seq = as_completed()
         for task in tasks:
@@ -310,10 +326,7 @@ def execute(tasks: Iterable[list[Case]], on_rows: Callable[[list[dict]], None], 
         for fut in seq:
             on_rows(fut.result())
     finally:
-        if own_client is not None:
-            own_client.close()
-        if own_cluster is not None:
-            own_cluster.close()
+        close_dask(own_client, own_cluster)
 
 
 def run_campaign(cases, backend: str = "sequential", *, workers: int | None = None,

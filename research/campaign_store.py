@@ -93,8 +93,19 @@ class ResultStore:
         """Take the lock, check the directory against the spec, write the manifest."""
         if self.dir.exists() and not self.dir.is_dir():
             raise StoreError(f"--out: {self.dir} exists and is not a directory")
-        self.dir.mkdir(parents=True, exist_ok=True)
-        lock = open(self.dir / ".lock", "a+")
+        if self.dir.is_symlink() and not self.dir.exists():
+            raise StoreError(f"--out: {self.dir} is a symbolic link to a missing target")
+        # what this call creates is removed again if the directory is refused (nothing left behind)
+        created = [p for p in (self.dir, *self.dir.parents) if not os.path.lexists(p)]
+        lock_path = self.dir / ".lock"
+        new_lock = not os.path.lexists(lock_path)
+        try:
+            self.dir.mkdir(parents=True, exist_ok=True)
+            lock = open(lock_path, "a+")
+        except OSError as exc:
+            self._remove_created(created, None)
+            raise StoreError(f"--out: {self.dir} cannot be created or written "
+                             f"({exc.strerror or type(exc).__name__})") from None
         try:
             fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -103,6 +114,10 @@ class ResultStore:
             lock.close()
             raise StoreError(f"--out: {self.dir} is in use by another campaign (pid {holder}); "
                              "wait for it or choose another directory") from None
+        except OSError as exc:   # a file system without locks
+            lock.close()
+            self._remove_created(created, lock_path if new_lock else None)
+            raise StoreError(f"--out: {self.dir} cannot be locked ({exc.strerror or type(exc).__name__})") from None
         lock.seek(0)
         lock.truncate()
         lock.write(str(os.getpid()))
@@ -110,10 +125,32 @@ class ResultStore:
         self._lock = lock
         try:
             self._check_and_write_manifest()
+        except StoreError:
+            self.close()
+            self._remove_created(created, lock_path if new_lock else None)
+            raise
+        except OSError as exc:
+            self.close()
+            self._remove_created(created, lock_path if new_lock else None)
+            raise StoreError(f"--out: {self.dir} cannot be written ({exc.strerror or type(exc).__name__})") from None
         except BaseException:
             self.close()
             raise
         return self
+
+    @staticmethod
+    def _remove_created(created: list, lock_path) -> None:
+        """Undo a refused open: the lock file and the directories this call created (if empty)."""
+        if lock_path is not None:
+            try:
+                lock_path.unlink()
+            except OSError:
+                pass
+        for path in created:   # deepest first
+            try:
+                path.rmdir()
+            except OSError:
+                break
 
     def _check_and_write_manifest(self) -> None:
         manifest = self.dir / MANIFEST
@@ -123,6 +160,9 @@ class ResultStore:
                 old = json.loads(manifest.read_text(encoding="utf-8"))
             except (OSError, ValueError):
                 old = {}
+            if not isinstance(old, dict):
+                raise StoreError(f"--out: {manifest} is not a campaign manifest (a JSON object); "
+                                 "choose another directory")
             if not self.resume:
                 raise StoreError(f"--out: {self.dir} already holds a campaign; add --resume to continue it "
                                  "or choose another directory")
@@ -131,6 +171,8 @@ class ResultStore:
                                  f"(sha256 {str(old.get('spec_sha256'))[:12]}..., this spec {self.hash[:12]}...)")
         elif has_parts:
             raise StoreError(f"--out: {self.dir} holds results without a manifest; choose another directory")
+        if os.path.lexists(self.parts) and not self.parts.is_dir():
+            raise StoreError(f"--out: {self.parts} exists and is not a directory; choose another directory")
         self.parts.mkdir(exist_ok=True)
         for stale in self.parts.glob(".part-*"):  # a part being written when a campaign was killed
             stale.unlink(missing_ok=True)

@@ -27,7 +27,8 @@ from shipgnc.core.simulator import package_versions
 from shipgnc.research.campaign_cases import (MAX_RUNS, CampaignSpec, Case, build_plant, distribution, expand_spec,
                                              iter_seeds, load_spec, make_case, monte_carlo_cases, run_id,
                                              scenario_mapping, set_path, spawn_seeds, sweep_cases, validate_cases)
-from shipgnc.research.campaign_runner import (BACKENDS, BATCH_MAX, ProgressBar, execute, make_tasks, run_campaign,
+from shipgnc.research.campaign_runner import (BACKENDS, BATCH_MAX, ProgressBar, close_dask, execute, make_tasks,
+                                              open_dask, run_campaign,
                                               run_case, run_task)
 from shipgnc.research.campaign_store import ResultStore, StoreError, read_results
 from shipgnc.research.campaign_summary import distribution_table, outcomes, summarize_campaign, wilson_interval
@@ -77,6 +78,19 @@ def run_to_directory(cases, out, spec_text: str, *, backend: str = "sequential",
     t0 = time.perf_counter()
     ids = validate_cases(cases, source)   # everything checked before anything is written or run
     store = ResultStore(out, spec_text, resume=resume, n_runs=len(ids), versions=package_versions())
+    own_dask = (None, None)
+    if backend == "dask" and client is None:   # connected before DIR is touched: a bad address writes nothing
+        own_dask = open_dask(dask_address, int(workers), dask_processes)
+        client = own_dask[0]
+    try:
+        return _run_into(store, cases, ids, out, t0, backend, workers, dask_address, dask_processes, client,
+                         progress, batched, chunk_rows, flush_s)
+    finally:
+        close_dask(*own_dask)
+
+
+def _run_into(store, cases, ids, out, t0, backend, workers, dask_address, dask_processes, client, progress,
+              batched, chunk_rows, flush_s) -> dict:
     with store:
         done = store.finished_ids() & set(ids)
         buffer: list[dict] = []

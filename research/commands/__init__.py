@@ -19,6 +19,25 @@ def emit(summary: dict, as_json: bool, width: int = 28) -> None:
         print(f"{key:>{width}}: {value:.6g}" if isinstance(value, float) else f"{key:>{width}}: {value}")
 
 
+#: slowest speed a manoeuvre, design or analysis accepts, as a Froude number U / sqrt(g L) (ours):
+#: below it a zigzag lasts thousands of ship lengths' time (esso-osaka-mss at 0.001 m/s filled
+#: 10 GB) and the hulls' hydrodynamic models were not identified there
+MIN_FROUDE = 0.01
+
+
+def check_speed(flag: str, speed: float, plant_name: str, hi: float) -> None:
+    """ValueError naming ``flag`` unless ``speed`` (m/s) lies in [Fn 0.01 of the plant, ``hi``]."""
+    import math
+
+    from shipgnc.core.registry import make_plant, plant_names
+    if plant_name not in plant_names():
+        raise ValueError(f"--plant: {plant_name!r} unknown; allowed: {', '.join(plant_names())}")
+    lo = MIN_FROUDE * math.sqrt(9.81 * make_plant(plant_name).hull_length_m)
+    if not (math.isfinite(speed) and lo <= speed <= hi):
+        raise ValueError(f"{flag}: expected a speed in [{lo:.3g}, {hi:g}] m/s on {plant_name} (Froude number "
+                         f">= {MIN_FROUDE:g}), got {speed!r}")
+
+
 MAX_SEED = 2**63 - 1
 
 

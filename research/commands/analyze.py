@@ -8,8 +8,8 @@ CSV) there.
 from __future__ import annotations
 
 import json
-import math
 
+from shipgnc.research.commands import check_speed
 from shipgnc.research.output import OutputDir
 
 
@@ -29,8 +29,7 @@ def register(sub) -> None:
 def run(args) -> int:
     from shipgnc.research.analysis.report import analyze, to_json, to_markdown, write_plots
     from shipgnc.core.result import jsonable
-    if not (math.isfinite(args.speed) and 0.0 < args.speed <= 5.0):
-        raise ValueError(f"--speed: expected a speed in (0, 5] m/s, got {args.speed!r}")
+    check_speed("--speed", args.speed, args.plant, 5.0)
     out = OutputDir(args.out, command="analyze").check() if args.out else None
     report = analyze(args.plant, args.controller, args.speed, simulate=not args.no_simulation)
     paths = []

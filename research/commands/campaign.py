@@ -15,6 +15,8 @@ import tomllib
 from pathlib import Path
 
 MAX_WORKERS = 1024
+#: workers a CPU for a pool on this machine (ours: a run is CPU-bound, a few extra hide start-up)
+LOCAL_WORKERS_PER_CPU = 4
 
 
 def register(sub) -> None:
@@ -37,10 +39,21 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+def local_worker_limit() -> int:
+    """Most workers of a pool on this machine (process pool or ``--dask local``): more processes
+    than this only queue for the CPUs (1 024 LocalCluster workers on 2 cores did not start in 3
+    minutes)."""
+    return max(8, LOCAL_WORKERS_PER_CPU * (os.cpu_count() or 1))
+
+
 def _check_args(args) -> None:
     from shipgnc.research.cli import UsageError
     if not 1 <= args.workers <= MAX_WORKERS:
         raise UsageError(f"--workers: expected an integer in [1, {MAX_WORKERS}], got {args.workers}")
+    local = local_worker_limit()
+    if args.dask in (None, "local") and args.workers > local:
+        raise UsageError(f"--workers: at most {local} for a pool on this machine ({LOCAL_WORKERS_PER_CPU} a CPU, "
+                         f"{os.cpu_count() or 1} CPUs), got {args.workers}; a cluster: --dask ADDRESS")
     if args.threads and args.dask is None:
         raise UsageError("--threads: only with --dask local (the process pool has no thread mode)")
     if args.threads and args.dask not in ("local",):

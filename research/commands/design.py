@@ -8,9 +8,8 @@ plant (zigzag fit, turning radius). The same record goes into every run's
 from __future__ import annotations
 
 import json
-import math
 
-from shipgnc.research.commands import emit
+from shipgnc.research.commands import check_speed, emit
 
 
 def register(sub) -> None:
@@ -31,8 +30,8 @@ def run(args) -> int:
         raise ValueError(f"--plant: {args.plant!r} unknown; allowed: {', '.join(plant_names())}")
     if args.controller not in controller_names():
         raise ValueError(f"--controller: {args.controller!r} unknown; allowed: {', '.join(controller_names())}")
-    if args.speed is not None and not (math.isfinite(args.speed) and 0 < args.speed <= MAX_SPEED_MPS):
-        raise ValueError(f"--speed: expected a value in (0, {MAX_SPEED_MPS:g}] m/s, got {args.speed!r}")
+    if args.speed is not None:
+        check_speed("--speed", args.speed, args.plant, MAX_SPEED_MPS)
     record = design(args.plant, args.controller, args.speed)
     if args.json:
         print(json.dumps(record, allow_nan=False))

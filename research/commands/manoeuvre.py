@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from pathlib import Path
 
 from shipgnc.controllers import manoeuvres
@@ -89,8 +90,12 @@ def run(args) -> int:
     angle = args.angle
     if args.port and args.kind != "zigzag":
         angle = -abs(35.0 if angle is None and args.kind == "turning" else 20.0 if angle is None else angle)
-    result = make_manoeuvre(args.kind, plant, angle, args.heading_angle, args.speed,
-                            args.duration, args.dt, args.port_first or args.port)
+    try:
+        result = make_manoeuvre(args.kind, plant, angle, args.heading_angle, args.speed,
+                                args.duration, args.dt, args.port_first or args.port)
+    except manoeuvres.ManoeuvreFailed as exc:   # numerical failure (e.g. --dt too long for the plant)
+        print(f"shipgnc manoeuvre: {exc} (a shorter --dt may help)", file=sys.stderr)
+        return 1
     settings = result.metadata["manoeuvre"]["settings"]
     figs = figures_in_degrees(figures(result))
     a = math.degrees(settings["rudder_rad"])

@@ -36,6 +36,7 @@ import shapely
 
 from shipgnc.core.geometry import (hull_circle_clearance, hull_polygon_clearance, hull_rectangle_clearance,
                                    rectangle_corners, route_pose, validated_polygon)
+from shipgnc.core.params import as_float
 
 SHAPES = ("circle", "rectangle", "polygon", "ship")
 #: target-ship / obstacle speed range accepted from files (m/s)
@@ -59,7 +60,7 @@ def _finite_pair(value, where: str, limit: float = MAX_COORD_M) -> tuple[float, 
     if (not isinstance(value, (list, tuple)) or len(value) != 2
             or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)):
         raise ObstacleError(f"{where}: expected a list of 2 numbers, got {value!r}")
-    out = (float(value[0]), float(value[1]))
+    out = (as_float(value[0]), as_float(value[1]))
     if not all(math.isfinite(v) for v in out):
         raise ObstacleError(f"{where}: must be finite, got {value!r}")
     if not all(abs(v) <= limit for v in out):
@@ -229,8 +230,9 @@ def _number(o: Mapping, key: str, where: str, lo: float, hi: float, default=None
             raise ObstacleError(f"{where}.{key}: missing (a number in ({lo}, {hi}])")
         return default
     v = o[key]
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo < v <= hi:
-        raise ObstacleError(f"{where}.{key}: {v!r} out of range; allowed: a finite number in ({lo}, {hi}]")
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(as_float(v)) or not lo < v <= hi:
+        text = repr(v) if len(repr(v)) <= 80 else repr(v)[:77] + "..."
+        raise ObstacleError(f"{where}.{key}: {text} out of range; allowed: a finite number in ({lo}, {hi}]")
     return float(v)
 
 

@@ -30,6 +30,21 @@ from typing import Any, Callable, Mapping
 _NO_DEFAULT = object()
 
 
+def as_float(value) -> float:
+    """``float(value)`` for a number from a file, an integer too large for a double becoming +-inf
+    (so that the caller's finiteness check refuses it with the field's name, where ``float``
+    would raise OverflowError)."""
+    try:
+        return float(value)
+    except OverflowError:
+        return math.inf if value > 0 else -math.inf
+
+
+def _short(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
 @dataclass(frozen=True)
 class Param:
     """One keyword parameter.
@@ -78,7 +93,7 @@ class Param:
             return value
         for kind in self.kinds:
             if kind is float and isinstance(value, (int, float)) and not isinstance(value, bool):
-                return self._number(float(value) if isinstance(value, float) else value, key)
+                return self._number(value, key)
             if kind is int and isinstance(value, int) and not isinstance(value, bool):
                 return self._number(value, key)
             if kind is bool and isinstance(value, bool):
@@ -97,12 +112,12 @@ class Param:
         raise ValueError(f"{key}: expected {self.type_text()}{self.range_text()}, got {value!r}")
 
     def _number(self, value, key: str):
-        v = float(value)
+        v = as_float(value)
         if not math.isfinite(v):
-            raise ValueError(f"{key}: must be finite, got {value!r}")
+            raise ValueError(f"{key}: must be finite, got {_short(value)}")
         if (self.lo is not None and (v < self.lo or (self.lo_open and v == self.lo))) or (
                 self.hi is not None and v > self.hi):
-            raise ValueError(f"{key}: {value!r} out of range{self.range_text()}")
+            raise ValueError(f"{key}: {_short(value)} out of range{self.range_text()}")
         return value
 
     def type_text(self) -> str:

@@ -45,6 +45,7 @@ import numpy as np
 
 from shipgnc.core.avoidance import AvoidanceSettings
 from shipgnc.core.obstacles import MAX_COORD_M, Obstacle, parse_obstacle
+from shipgnc.core.params import as_float
 from shipgnc.core.path import MAX_SPEED_MPS, WaypointPath
 from shipgnc.models.environment import CALM, Environment, WaveDrift, Wind
 
@@ -64,12 +65,19 @@ def _num(table: Mapping, key: str, where: str, *, lo=None, hi=None, lo_open=Fals
     value = table[key]
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ScenarioError(f"{where}.{key}: expected a number{_range(lo, hi, lo_open)}, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ScenarioError(f"{where}.{key}: must be finite, got {value!r}")
+    number = as_float(value)
+    if not math.isfinite(number):
+        raise ScenarioError(f"{where}.{key}: must be finite{_range(lo, hi, lo_open)}, got {_short(value)}")
+    value = number
     if lo is not None and (value < lo or (lo_open and value == lo)) or hi is not None and value > hi:
         raise ScenarioError(f"{where}.{key}: {value!r} out of range{_range(lo, hi, lo_open)}")
     return value
+
+
+def _short(value) -> str:
+    """repr of a file value, cut to 80 characters (a 400-digit integer stays readable)."""
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
 
 
 def _range(lo, hi, lo_open) -> str:
@@ -97,9 +105,9 @@ def _vec(table: Mapping, key: str, where: str, n: int = 2, *, positive=False,
     if (not isinstance(value, (list, tuple)) or len(value) != n
             or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)):
         raise ScenarioError(f"{where}.{key}: expected a list of {n} numbers, got {value!r}")
-    out = tuple(float(v) for v in value)
+    out = tuple(as_float(v) for v in value)
     if not all(math.isfinite(v) for v in out):
-        raise ScenarioError(f"{where}.{key}: must be finite, got {value!r}")
+        raise ScenarioError(f"{where}.{key}: must be finite, got {_short(value)}")
     if positive and not all(v > 0 for v in out):
         raise ScenarioError(f"{where}.{key}: every entry must be > 0, got {value!r}")
     if not all(abs(v) <= limit for v in out):
@@ -264,7 +272,7 @@ def _parse(data: Mapping, plants: tuple[str, ...]) -> Scenario:
     wps = ptab.get("waypoints_m")
     if not isinstance(wps, list) or len(wps) < 2:
         raise ScenarioError("path.waypoints_m: expected a list of at least 2 [x, y] pairs")
-    points = tuple(_vec({"w": w}, "w", f"path.waypoints_m[{i}]") for i, w in enumerate(wps))
+    points = tuple(_vec({f"waypoints_m[{i}]": w}, f"waypoints_m[{i}]", "path") for i, w in enumerate(wps))
     path_speed = _num(ptab, "speed_mps", "path", lo=0.0, hi=MAX_SPEED_MPS, lo_open=True)
     try:
         path = WaypointPath(points, path_speed)

@@ -220,7 +220,11 @@ def finish_run(scenario: Scenario, plant, states: np.ndarray, commands: np.ndarr
     times = np.arange(n) * h
 
     # numerical failure: first non-finite or diverging row
-    observed = plant.observe_array(states) if observed is None else {k: v[:n] for k, v in observed.items()}
+    if observed is None:
+        with np.errstate(invalid="ignore", over="ignore"):   # a diverged run: found and reported below
+            observed = plant.observe_array(states)
+    else:
+        observed = {k: v[:n] for k, v in observed.items()}
     finite = np.isfinite(states)
     bad = np.zeros(n, bool) if finite.all() else ~finite.all(axis=1)   # the row test only when needed
     for key, limit in _DIVERGENCE_LIMITS.items():
