@@ -36,7 +36,7 @@ import shapely
 
 from shipgnc.core.geometry import (hull_circle_clearance, hull_polygon_clearance, hull_rectangle_clearance,
                                    rectangle_corners, route_pose, validated_polygon)
-from shipgnc.core.params import as_float
+from shipgnc.core.params import as_float, short_repr
 
 SHAPES = ("circle", "rectangle", "polygon", "ship")
 #: target-ship / obstacle speed range accepted from files (m/s)
@@ -231,8 +231,7 @@ def _number(o: Mapping, key: str, where: str, lo: float, hi: float, default=None
         return default
     v = o[key]
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(as_float(v)) or not lo < v <= hi:
-        text = repr(v) if len(repr(v)) <= 80 else repr(v)[:77] + "..."
-        raise ObstacleError(f"{where}.{key}: {text} out of range; allowed: a finite number in ({lo}, {hi}]")
+        raise ObstacleError(f"{where}.{key}: {short_repr(v)} out of range; allowed: a finite number in ({lo}, {hi}]")
     return float(v)
 
 

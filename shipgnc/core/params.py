@@ -40,7 +40,9 @@ def as_float(value) -> float:
         return math.inf if value > 0 else -math.inf
 
 
-def _short(value) -> str:
+def short_repr(value) -> str:
+    """``repr`` of a value from a file for an error message, cut to 80 characters (a 400-digit
+    integer stays readable)."""
     text = repr(value)
     return text if len(text) <= 80 else text[:77] + "..."
 
@@ -114,10 +116,10 @@ class Param:
     def _number(self, value, key: str):
         v = as_float(value)
         if not math.isfinite(v):
-            raise ValueError(f"{key}: must be finite, got {_short(value)}")
+            raise ValueError(f"{key}: must be finite, got {short_repr(value)}")
         if (self.lo is not None and (v < self.lo or (self.lo_open and v == self.lo))) or (
                 self.hi is not None and v > self.hi):
-            raise ValueError(f"{key}: {_short(value)} out of range{self.range_text()}")
+            raise ValueError(f"{key}: {short_repr(value)} out of range{self.range_text()}")
         return value
 
     def type_text(self) -> str:

@@ -45,7 +45,7 @@ import numpy as np
 
 from shipgnc.core.avoidance import AvoidanceSettings
 from shipgnc.core.obstacles import MAX_COORD_M, Obstacle, parse_obstacle
-from shipgnc.core.params import as_float
+from shipgnc.core.params import as_float, short_repr
 from shipgnc.core.path import MAX_SPEED_MPS, WaypointPath
 from shipgnc.models.environment import CALM, Environment, WaveDrift, Wind
 
@@ -67,17 +67,11 @@ def _num(table: Mapping, key: str, where: str, *, lo=None, hi=None, lo_open=Fals
         raise ScenarioError(f"{where}.{key}: expected a number{_range(lo, hi, lo_open)}, got {value!r}")
     number = as_float(value)
     if not math.isfinite(number):
-        raise ScenarioError(f"{where}.{key}: must be finite{_range(lo, hi, lo_open)}, got {_short(value)}")
+        raise ScenarioError(f"{where}.{key}: must be finite{_range(lo, hi, lo_open)}, got {short_repr(value)}")
     value = number
     if lo is not None and (value < lo or (lo_open and value == lo)) or hi is not None and value > hi:
         raise ScenarioError(f"{where}.{key}: {value!r} out of range{_range(lo, hi, lo_open)}")
     return value
-
-
-def _short(value) -> str:
-    """repr of a file value, cut to 80 characters (a 400-digit integer stays readable)."""
-    text = repr(value)
-    return text if len(text) <= 80 else text[:77] + "..."
 
 
 def _range(lo, hi, lo_open) -> str:
@@ -107,7 +101,7 @@ def _vec(table: Mapping, key: str, where: str, n: int = 2, *, positive=False,
         raise ScenarioError(f"{where}.{key}: expected a list of {n} numbers, got {value!r}")
     out = tuple(as_float(v) for v in value)
     if not all(math.isfinite(v) for v in out):
-        raise ScenarioError(f"{where}.{key}: must be finite, got {_short(value)}")
+        raise ScenarioError(f"{where}.{key}: must be finite, got {short_repr(value)}")
     if positive and not all(v > 0 for v in out):
         raise ScenarioError(f"{where}.{key}: every entry must be > 0, got {value!r}")
     if not all(abs(v) <= limit for v in out):
