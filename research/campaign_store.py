@@ -125,13 +125,11 @@ class ResultStore:
         self._lock = lock
         try:
             self._check_and_write_manifest()
-        except StoreError:
+        except (StoreError, OSError) as exc:   # refused: the directory as it was
             self.close()
             self._remove_created(created, lock_path if new_lock else None)
-            raise
-        except OSError as exc:
-            self.close()
-            self._remove_created(created, lock_path if new_lock else None)
+            if isinstance(exc, StoreError):
+                raise
             raise StoreError(f"--out: {self.dir} cannot be written ({exc.strerror or type(exc).__name__})") from None
         except BaseException:
             self.close()

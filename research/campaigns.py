@@ -83,39 +83,34 @@ def run_to_directory(cases, out, spec_text: str, *, backend: str = "sequential",
         own_dask = open_dask(dask_address, int(workers), dask_processes)
         client = own_dask[0]
     try:
-        return _run_into(store, cases, ids, out, t0, backend, workers, dask_address, dask_processes, client,
-                         progress, batched, chunk_rows, flush_s)
+        with store:
+            done = store.finished_ids() & set(ids)
+            buffer: list[dict] = []
+            state = {"flushed": time.monotonic(), "ran": 0}
+            bar = ProgressBar(len(ids), backend, progress, initial=len(done))
+
+            def flush():
+                if buffer:
+                    store.append(buffer)
+                    buffer.clear()
+                state["flushed"] = time.monotonic()
+
+            def take(rows):
+                buffer.extend(rows)
+                state["ran"] += len(rows)
+                bar.update(rows)
+                if len(buffer) >= chunk_rows or time.monotonic() - state["flushed"] >= flush_s:
+                    flush()
+            remaining = len(ids) - len(done)
+            size = (BATCH_MAX if backend == "sequential"
+                    else max(1, min(BATCH_MAX, -(-remaining // (2 * int(workers))))))
+            try:
+                execute(make_tasks(cases, skip=done, batch_size=size), take, backend, workers=int(workers),
+                        dask_address=dask_address, dask_processes=dask_processes, client=client, batched=batched)
+            finally:
+                flush()   # the runs finished so far, also on Ctrl-C / SIGTERM
+                bar.close()
     finally:
         close_dask(*own_dask)
-
-
-def _run_into(store, cases, ids, out, t0, backend, workers, dask_address, dask_processes, client, progress,
-              batched, chunk_rows, flush_s) -> dict:
-    with store:
-        done = store.finished_ids() & set(ids)
-        buffer: list[dict] = []
-        state = {"flushed": time.monotonic(), "ran": 0}
-        bar = ProgressBar(len(ids), backend, progress, initial=len(done))
-
-        def flush():
-            if buffer:
-                store.append(buffer)
-                buffer.clear()
-            state["flushed"] = time.monotonic()
-
-        def take(rows):
-            buffer.extend(rows)
-            state["ran"] += len(rows)
-            bar.update(rows)
-            if len(buffer) >= chunk_rows or time.monotonic() - state["flushed"] >= flush_s:
-                flush()
-        remaining = len(ids) - len(done)
-        size = BATCH_MAX if backend == "sequential" else max(1, min(BATCH_MAX, -(-remaining // (2 * int(workers)))))
-        try:
-            execute(make_tasks(cases, skip=done, batch_size=size), take, backend, workers=int(workers),
-                    dask_address=dask_address, dask_processes=dask_processes, client=client, batched=batched)
-        finally:
-            flush()   # the runs finished so far, also on Ctrl-C / SIGTERM
-            bar.close()
     return {"runs": len(ids), "skipped": len(done), "ran": state["ran"], "failed": bar.failures,
             "out": str(Path(out)), "wall_time_s": time.perf_counter() - t0}
