@@ -48,6 +48,9 @@ DEFAULT_MAX_GAP_FACTOR = 5.0
 RANGES = {"time_s": 1e7, "rudder_deg": 90.0, "heading_deg": 1e6, "yaw_rate_deg_s": 100.0, "u_mps": 50.0,
           "v_mps": 50.0, "x_m": 1e6, "y_m": 1e6, "propeller_rps": 1000.0}
 MIN_PERIOD_S = 1e-6
+#: most data rows a log may have (ours): an hour of 10 Hz records is 36 000; the shooting fit of a
+#: 100 000-row log took about 2 minutes and 0.8 GB, 2 million rows filled 23 GB (decimate longer logs)
+MAX_LOG_ROWS = 50_000
 
 
 @dataclass(frozen=True)
@@ -214,6 +217,9 @@ def parse_log(text: str, name: str = "<log>", max_gap_factor: float = DEFAULT_MA
             values.append(v)
         rows.append(values)
         line_numbers.append(lineno)
+        if len(rows) > MAX_LOG_ROWS:
+            raise ValueError(f"{name}: line {lineno}: more than {MAX_LOG_ROWS} data rows; at most {MAX_LOG_ROWS} "
+                             "(decimate the log, e.g. to 10 Hz)")
     if header is None:
         raise ValueError(f"{name}: no header row; required columns: {', '.join(REQUIRED)}")
     if len(rows) < 3:

@@ -52,6 +52,19 @@ def check_animation_path(path) -> Path:
         raise ValueError(f"--animate: {str(path)!r} must end in .gif or .mp4")
     if p.is_dir():
         raise ValueError(f"--animate: {str(path)!r} is a directory; give a file name")
+    # the folder must be creatable and writable now, not after the run: the nearest existing
+    # ancestor must be a directory we can write into (tried with a temporary file, gone at once)
+    ancestor = p.parent
+    while not os.path.lexists(ancestor) and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise ValueError(f"--animate: {str(path)!r} cannot be created: {str(ancestor)!r} is not a directory")
+    try:
+        with tempfile.TemporaryFile(dir=ancestor):
+            pass
+    except OSError as exc:
+        raise ValueError(f"--animate: {str(path)!r} cannot be written in {str(ancestor)!r} "
+                         f"({exc.strerror or type(exc).__name__})") from None
     if suffix == ".mp4":
         _ffmpeg_exe()
     return p
@@ -165,7 +178,7 @@ def animate(scenario, results, path, *, labels=None, max_frames: int = DEFAULT_M
     from matplotlib import animation
     from matplotlib.patches import Ellipse, Polygon
 
-    from shipgnc.research.plotting import STYLE
+    from shipgnc.research.plotting import STYLE, figure_text
 
     path = check_animation_path(path)
     results = [results] if hasattr(results, "time") else list(results)
@@ -206,7 +219,7 @@ def animate(scenario, results, path, *, labels=None, max_frames: int = DEFAULT_M
     tracks, ship_patches, cones = [], [], []
     for k, (res, label) in enumerate(zip(results, labels)):
         colour = COLOURS[k % len(COLOURS)]
-        tracks.append(ax.plot([], [], "-", color=colour, lw=1.1, label=label)[0])
+        tracks.append(ax.plot([], [], "-", color=colour, lw=1.1, label=figure_text(label))[0])
         ship_patches.append(ax.add_patch(Polygon(np.zeros((5, 2)), closed=True, fc=colour, ec="k", lw=0.5, zorder=4)))
         cones.append([ax.add_patch(Polygon(np.zeros((3, 2)), closed=True, fc=colour, alpha=0.15, ec=colour,
                                            lw=0.5, visible=False)) for _ in scenario.obstacles])
@@ -236,7 +249,7 @@ def animate(scenario, results, path, *, labels=None, max_frames: int = DEFAULT_M
                     left, right = base - min(a_left, 1.5), base + min(a_right, 1.5)
                     cone.set_xy([(y[k], x[k]), (y[k] + reach * math.sin(left), x[k] + reach * math.cos(left)),
                                  (y[k] + reach * math.sin(right), x[k] + reach * math.cos(right))])
-        title.set_text(f"{scenario.name}   t = {t:6.1f} s")
+        title.set_text(f"{figure_text(scenario.name)}   t = {t:6.1f} s")
         return []
 
     anim = animation.FuncAnimation(fig, draw, frames=len(frames), blit=False, repeat=False)

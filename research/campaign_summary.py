@@ -125,8 +125,9 @@ def distribution_table(frame, by: str = "controller"):
 
 def summary_figure(frame, by: str = "controller", title: str | None = None):
     """Figure: outcome rates with Wilson bars, and box plots of the distribution metrics, per ``by``."""
-    from shipgnc.research.plotting import figure
+    from shipgnc.research.plotting import figure, figure_text
     names = sorted(frame[by].dropna().unique()) if by in frame else ["all"]
+    shown = [figure_text(n) for n in names]
     cols = [(c, label) for c, label in DISTRIBUTIONS if c in frame and _finite(frame[c]).size]
     fig, axes = figure(1, 1 + len(cols), size=(3.2 * (1 + len(cols)), 3.4))
     axes = np.atleast_1d(axes)
@@ -143,7 +144,7 @@ def summary_figure(frame, by: str = "controller", title: str | None = None):
             los.append(max(0.0, rates[-1] - lo))
             his.append(max(0.0, hi - rates[-1]))
         ax.bar(x + off, rates, width=0.4, color=colour, label=label, yerr=[los, his], capsize=3)
-    ax.set_xticks(x, names, rotation=30, ha="right")
+    ax.set_xticks(x, shown, rotation=30, ha="right")
     ax.set_ylim(0, 1.05)
     ax.set_ylabel("rate (-), 95 % Wilson interval")
     ax.legend(fontsize=7)
@@ -151,8 +152,8 @@ def summary_figure(frame, by: str = "controller", title: str | None = None):
         data = [_finite(frame[frame[by] == name][col]) if by in frame else _finite(frame[col]) for name in names]
         keep = [i for i, d in enumerate(data) if d.size]
         ax.boxplot([data[i] for i in keep], showfliers=False)
-        ax.set_xticks(np.arange(1, len(keep) + 1), [names[i] for i in keep], rotation=30, ha="right")
+        ax.set_xticks(np.arange(1, len(keep) + 1), [shown[i] for i in keep], rotation=30, ha="right")
         ax.set_ylabel(label)
     if title:
-        fig.suptitle(title)
+        fig.suptitle(figure_text(title, 120))
     return fig

@@ -78,14 +78,14 @@ def summary_table(all_rows: dict):
 def plot_overlay(scenario, results, stem: Path) -> list[Path]:
     """Trajectories, heading, rudder and cross-track error of every controller on one figure."""
     import numpy as np
-    from shipgnc.research.plotting import draw_obstacles, draw_path, figure, save
+    from shipgnc.research.plotting import draw_obstacles, draw_path, figure, figure_text, save
     fig, axes = figure(2, 2, size=(7.4, 5.6))
     ax = axes[0, 0]
     draw_path(ax, scenario)
     draw_obstacles(ax, scenario)
     colours = [f"C{i}" for i in range(10) if i != 3]  # C3 is red, the colour of the path
     for i, res in enumerate(results):
-        name, c = res.metadata["controller"], colours[i % len(colours)]
+        name, c = figure_text(res.metadata["controller"]), colours[i % len(colours)]
         t = res.time
         ax.plot(res.series("y"), res.series("x"), color=c, label=name)
         axes[0, 1].plot(t, np.degrees(np.unwrap(res.series("psi"))), color=c, label=name)
@@ -105,7 +105,7 @@ def plot_overlay(scenario, results, stem: Path) -> list[Path]:
                      (axes[1, 1], "cross-track error (m)")):
         a.set_xlabel("time (s)")
         a.set_ylabel(label)
-    axes[0, 1].set_title(scenario.name, fontsize=9)
+    axes[0, 1].set_title(figure_text(scenario.name), fontsize=9)
     return save(fig, stem)
 
 

@@ -20,6 +20,19 @@ STYLE = {
 }
 
 
+#: longest user string (scenario, controller or plant name) drawn on a figure
+FIGURE_TEXT_MAX = 60
+
+
+def figure_text(text, limit: int = FIGURE_TEXT_MAX) -> str:
+    """A user string as figure text: drawn as it reads (``$`` escaped, so never parsed as
+    mathtext), control characters dropped, cut to ``limit`` characters with an ellipsis."""
+    s = "".join(ch for ch in str(text) if ch.isprintable())
+    if len(s) > limit:
+        s = s[:limit - 3] + "..."
+    return s.replace("$", r"\$")
+
+
 def figure(nrows=1, ncols=1, size=(6.4, 3.6), **kw):
     """A matplotlib figure and axes in the project style (constrained layout)."""
     import matplotlib

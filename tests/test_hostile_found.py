@@ -139,3 +139,84 @@ def test_a_bad_waypoint_is_named_as_the_file_names_it(tmp_path):
     code, _, err = check_invariant(["run", str(scenario), "--json"], tmp_path, None, STATS)
     assert code == 2
     _one_line(err, "path.waypoints_m[1]:")
+
+
+# --- a second round: identify, summarize, compare, --animate ---------------------------------
+def _zigzag_log(tmp_path: Path, time_factor: float = 1.0, angle_factor: float = 1.0) -> Path:
+    """A 20/20 zigzag log of tanker-model (the CSV `shipgnc manoeuvre --out` writes), with its time
+    column scaled (a units mistake: ms for s) or its angle columns scaled (rad for deg)."""
+    from shipgnc.controllers.manoeuvres import zigzag
+    from shipgnc.core.registry import make_plant
+    from shipgnc.models.testlog import log_from_result, write_log
+    path = write_log(tmp_path / "zz.csv", log_from_result(zigzag(make_plant("tanker-model"), 20.0)))
+    lines = path.read_text().splitlines()
+    head = [i for i, ln in enumerate(lines) if ln.startswith("time_s")][0]
+    cols = lines[head].split(",")
+    out = lines[:head + 1]
+    for ln in lines[head + 1:]:
+        vals = [float(v) for v in ln.split(",")]
+        vals = [v * (time_factor if c == "time_s" else angle_factor if c.endswith("_deg") or c.endswith("_deg_s")
+                     else 1.0) for c, v in zip(cols, vals)]
+        out.append(",".join(repr(v) for v in vals))
+    path.write_text("\n".join(out) + "\n")
+    return path
+
+
+@pytest.mark.parametrize("time_factor, angle_factor", [(1000.0, 1.0), (1.0, 3.14159 / 180.0)])
+def test_a_log_in_the_wrong_units_is_a_reported_failure_with_nothing_written(tmp_path, time_factor, angle_factor):
+    log = _zigzag_log(tmp_path, time_factor, angle_factor)
+    out = tmp_path / "fit"
+    code, stdout, err = check_invariant(["identify", "nomoto", str(log), "--json", "--out", str(out)],
+                                        tmp_path, out, STATS)
+    assert code == 1 and not out.exists()
+    assert stdout.strip() == ""   # no half answer, no LAPACK text, under --json
+    assert "units" in err.strip().splitlines()[-1]
+
+
+def test_a_log_longer_than_the_limit_is_refused_by_line(tmp_path):
+    from shipgnc.models.testlog import MAX_LOG_ROWS
+    log = tmp_path / "long.csv"
+    rows = ["time_s,rudder_deg,heading_deg"] + [f"{i * 0.1:.1f},{20 if (i // 300) % 2 else -20},0" for i in
+                                                  range(MAX_LOG_ROWS + 5)]
+    log.write_text("\n".join(rows) + "\n")
+    code, _, err = check_invariant(["identify", "nomoto", str(log), "--json"], tmp_path, None, STATS)
+    assert code == 2
+    _one_line(err, f"line {MAX_LOG_ROWS + 2}", str(MAX_LOG_ROWS), "decimate")
+
+
+def test_a_dollar_in_a_scenario_name_is_drawn_not_parsed(tmp_path):
+    scenario = tmp_path / "dollar.toml"
+    scenario.write_text((Path(__file__).parents[1] / "shipgnc/core/scenarios/offset-start.toml").read_text()
+                        .replace('name = "offset-start"', 'name = "$\\\\bogus$ run"'))
+    from shipgnc.core.scenario import load_scenario
+    assert load_scenario(str(scenario)).name == "$\\bogus$ run"   # mathtext would fail on \bogus
+    out = tmp_path / "cmp"
+    code, _, err = check_invariant(["compare", str(scenario), "--controllers", "los-smc", "--duration", "3",
+                                    "--json", "--out", str(out)], tmp_path, out, STATS)
+    assert code == 0, err
+    assert list(out.glob("*.png")), "the comparison figure is written"
+
+
+def test_figure_text_escapes_cuts_and_cleans():
+    from shipgnc.research.plotting import FIGURE_TEXT_MAX, figure_text
+    assert figure_text("$\\bogus$") == "\\$\\bogus\\$"
+    assert figure_text("a\x00b\nc") == "abc"
+    long = figure_text("x" * 10_000)
+    assert len(long) == FIGURE_TEXT_MAX and long.endswith("...")
+
+
+@pytest.mark.parametrize("kind", ["parent is a file", "parent not writable"])
+def test_an_animation_that_cannot_be_written_is_refused_before_the_run(tmp_path, kind):
+    if kind == "parent is a file":
+        (tmp_path / "f").write_text("x")
+        target = tmp_path / "f" / "a.gif"
+    else:
+        if os.geteuid() == 0:
+            pytest.skip("root writes into any directory (the fuzzing run used chattr +i)")
+        (tmp_path / "ro").mkdir()
+        os.chmod(tmp_path / "ro", 0o500)
+        target = tmp_path / "ro" / "a.gif"
+    code, _, err = check_invariant(["run", "offset-start", "--animate", str(target), "--json"],
+                                   tmp_path, None, STATS)
+    assert code == 2
+    _one_line(err, "--animate")

@@ -276,6 +276,9 @@ class NomotoFit:
         res_v, Jm = jac(theta, x0)
         resid = np.asarray(res_v).ravel() - psi
         Jm = np.asarray(Jm)
+        if not (np.all(np.isfinite(resid)) and np.all(np.isfinite(Jm))):
+            raise FitFailed(f"the fitted model's heading is not finite over the log ({self.message_}); "
+                            "check the log's units (time_s in s, angles in deg)")
         for _ in range(8):  # Gauss-Newton polish of the IPOPT point on the single-shooting residual
             step = np.linalg.lstsq(Jm, -resid, rcond=None)[0]
             cand_p, cand_x = theta + step[:4], x0 + step[4:]
@@ -363,6 +366,11 @@ class NomotoFit:
                 "n_samples": self.n_samples_, "train_heading_rms_deg": math.degrees(self.train_rms_rad_),
                 "train_one_step_rms_deg": math.degrees(self.train_one_step_rms_rad_),
                 "residual_std": self.residual_std_rad_, "fit_time_s": self.fit_time_s_}
+
+
+class FitFailed(ArithmeticError):
+    """The fit failed numerically (a non-finite trajectory or residual): not bad input as such,
+    though wrong units in a log are the usual cause."""
 
 
 _STEP_CACHE: dict = {}

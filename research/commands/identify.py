@@ -17,7 +17,10 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from pathlib import Path
+
+import numpy as np
 
 from shipgnc.research.commands import emit
 from shipgnc.research.output import OutputDir
@@ -78,21 +81,32 @@ def run_abkowitz(args) -> int:
 
 def run_nomoto(args) -> int:
     """Handler of ``shipgnc identify nomoto``."""
-    from shipgnc.models.identification.nomoto import METHODS, NomotoFit
+    from shipgnc.models.identification.nomoto import METHODS, FitFailed, NomotoFit
     from shipgnc.models.testlog import read_log
     if args.method not in METHODS:
         raise ValueError(f"--method: {args.method!r} unknown; allowed: {', '.join(METHODS)}")
     out = OutputDir(args.out, command="identify").check() if args.out else None
     train = read_log(args.train)
     valid = read_log(args.validate) if args.validate else None
-    fit = NomotoFit(method=args.method, free_n1=args.free_n1).fit(train)
-    summary = with_units(fit.summary())
-    summary["train_log"] = str(args.train)
-    if valid is not None:
-        summary["validate_log"] = str(args.validate)
-        summary["validation_heading_rms_deg"] = math.degrees(fit.heading_rms(valid))
-        summary["validation_10s_ahead_rms_deg"] = math.degrees(fit.heading_rms(valid, horizon_s=10.0))
-        summary["validation_one_step_rms_deg"] = math.degrees(fit.heading_rms(valid, one_step=True))
+    # a numerical failure is found below and reported (exit 1), without NumPy's warnings before it
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        try:
+            fit = NomotoFit(method=args.method, free_n1=args.free_n1).fit(train)
+            summary = with_units(fit.summary())
+            summary["train_log"] = str(args.train)
+            if valid is not None:
+                summary["validate_log"] = str(args.validate)
+                summary["validation_heading_rms_deg"] = math.degrees(fit.heading_rms(valid))
+                summary["validation_10s_ahead_rms_deg"] = math.degrees(fit.heading_rms(valid, horizon_s=10.0))
+                summary["validation_one_step_rms_deg"] = math.degrees(fit.heading_rms(valid, one_step=True))
+        except (FitFailed, np.linalg.LinAlgError) as exc:
+            print(f"shipgnc identify: failed: {exc}", file=sys.stderr)
+            return 1
+    bad = sorted(k for k, v in summary.items() if isinstance(v, float) and not math.isfinite(v))
+    if bad:
+        print(f"shipgnc identify: failed: the fit gives non-finite {', '.join(bad)} (check the logs' units: "
+              "time_s in s, angles in deg)", file=sys.stderr)
+        return 1
     if out is not None:
         write_outputs(fit, train, valid, summary, out)
     emit(summary, args.json, width=30)
