@@ -220,3 +220,19 @@ def test_an_animation_that_cannot_be_written_is_refused_before_the_run(tmp_path,
                                    tmp_path, None, STATS)
     assert code == 2
     _one_line(err, "--animate")
+
+
+def test_abkowitz_refuses_a_short_log_and_reports_coefficients_the_logs_cannot_identify(tmp_path):
+    header = "time_s,rudder_deg,heading_deg,yaw_rate_deg_s,u_mps,v_mps,x_m,y_m,propeller_rps"
+    short = tmp_path / "short.csv"
+    short.write_text(header + "\n" + "\n".join(f"{i * 0.1:.1f},5,0,0,0.5,0,{i * 0.05:.2f},0,10.75"
+                                               for i in range(3)) + "\n")
+    code, _, err = check_invariant(["identify", "abkowitz", str(short), "--json"], tmp_path, None, STATS)
+    assert code == 2
+    _one_line(err, "short.csv", "20")
+    still = tmp_path / "still.csv"   # straight ahead at constant rudder 0: nothing in the sway/yaw terms
+    still.write_text(header + "\n" + "\n".join(f"{i * 0.1:.1f},0,0,0,0.5,0,{i * 0.05:.2f},0,10.75"
+                                               for i in range(200)) + "\n")
+    code, stdout, err = check_invariant(["identify", "abkowitz", str(still), "--json"], tmp_path, None, STATS)
+    assert code == 1 and stdout.strip() == ""   # was exit 0 with std 0 for what the log never excited
+    _one_line(err, "failed", "rank")

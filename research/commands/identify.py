@@ -56,6 +56,10 @@ def register(sub) -> None:
     a.set_defaults(func=run_abkowitz)
 
 
+#: fewest samples a log needs for the Abkowitz fit (ours; the Nomoto fit asks for 20 too)
+MIN_ABKOWITZ_SAMPLES = 20
+
+
 def run_abkowitz(args) -> int:
     """Estimates, standard errors, 95 % intervals and the per-test identifiability report."""
     from shipgnc.models.identification.abkowitz import DEFAULT_FREE, AbkowitzFit
@@ -63,7 +67,17 @@ def run_abkowitz(args) -> int:
     from shipgnc.core.result import jsonable
     free = DEFAULT_FREE if args.free is None else tuple(f.strip() for f in args.free.split(",") if f.strip())
     logs = [read_log(p) for p in args.logs]
-    fit = AbkowitzFit(free=free).fit(logs)
+    for path, log in zip(args.logs, logs):
+        if log.n < MIN_ABKOWITZ_SAMPLES:
+            raise ValueError(f"{path}: {log.n} samples; at least {MIN_ABKOWITZ_SAMPLES} are needed "
+                             "(a test of a few ship lengths)")
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        fit = AbkowitzFit(free=free).fit(logs)
+    if fit.rank_ < len(fit.free_):   # some coefficients are not in the data: their std would read 0
+        print(f"shipgnc identify: failed: the logs identify only {fit.rank_} of the {len(fit.free_)} free "
+              "coefficients (Fisher rank); add tests that excite them (zigzags, turning circles) or fewer --free",
+              file=sys.stderr)
+        return 1
     summary = fit.summary()
     summary["identifiability"] = fit.identifiability(logs, labels=[str(p) for p in args.logs])
     if args.json:
