@@ -217,6 +217,10 @@ class ResultStore:
         return path
 
 
+#: columns every results part has (a row of campaign_runner: its run_id and its outcome)
+PART_COLUMNS = ("run_id", "status")
+
+
 def read_results(directory, columns: Iterable[str] | None = None):
     """The rows of the campaign in ``directory`` as one DataFrame, one row a ``run_id``.
 
@@ -234,8 +238,20 @@ def read_results(directory, columns: Iterable[str] | None = None):
     parts = sorted(parts_dir.glob("part-*.parquet"))
     if not parts:
         raise ValueError(f"{directory}: no campaign results (expected {RESULTS}/part-*.parquet)")
-    frames = [pq.read_table(p, columns=list(columns) if columns else None).to_pandas() for p in parts]
+    frames = []
+    for p in parts:
+        part = pq.read_table(p, columns=list(columns) if columns else None).to_pandas()
+        # every part a campaign writes has a run_id and boolean outcomes; anything else is not one
+        missing = [c for c in PART_COLUMNS if (columns is None or c in columns) and c not in part]
+        if missing:
+            raise ValueError(f"{p}: not a campaign results part (no column {', '.join(missing)})")
+        for c in ("success", "arrived", "collided"):
+            if c in part and part[c].dtype != bool and not part[c].dropna().map(type).eq(bool).all():
+                raise ValueError(f"{p}: column {c} holds {part[c].dtype} values; a campaign writes true/false")
+        frames.append(part)
     frame = pd.concat(frames, ignore_index=True, sort=False)
     if "run_id" in frame:
         frame = frame.drop_duplicates("run_id", keep="first").reset_index(drop=True)
+    if frame.empty:
+        raise ValueError(f"{directory}: the campaign results hold no runs")
     return frame

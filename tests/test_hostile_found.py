@@ -236,3 +236,28 @@ def test_abkowitz_refuses_a_short_log_and_reports_coefficients_the_logs_cannot_i
     code, stdout, err = check_invariant(["identify", "abkowitz", str(still), "--json"], tmp_path, None, STATS)
     assert code == 1 and stdout.strip() == ""   # was exit 0 with std 0 for what the log never excited
     _one_line(err, "failed", "rank")
+
+
+def test_summarize_refuses_parts_that_no_campaign_wrote(tmp_path):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    from shipgnc.research.campaign_store import RESULTS
+    spec = _spec(tmp_path)
+    good = tmp_path / "good"
+    assert check_invariant(["campaign", spec, "--out", str(good), "--no-progress", "--json"], tmp_path, good,
+                           STATS)[0] == 0
+    cases = {"no rows": pa.table({"run_id": pa.array([], pa.string()), "status": pa.array([], pa.string())}),
+             "foreign schema": pa.table({"a": [1, 2], "b": [3.0, 4.0]}),
+             "success as text": pa.table({"run_id": ["x"], "status": ["arrived"], "success": ["yes"]})}
+    for label, table in cases.items():
+        d = tmp_path / label.replace(" ", "_")
+        parts = d / RESULTS
+        parts.mkdir(parents=True)
+        if label != "no rows":   # beside the good campaign's parts: mixed in, it would change the counts
+            for p in (good / RESULTS).glob("part-*.parquet"):
+                (parts / p.name).write_bytes(p.read_bytes())
+        pq.write_table(table, parts / "part-999999-1.parquet")
+        out = tmp_path / f"sum_{d.name}"
+        code, _, err = check_invariant(["summarize", str(d), "--out", str(out), "--json"], tmp_path, out, STATS)
+        assert code == 2 and not out.exists(), label
+        _one_line(err)
