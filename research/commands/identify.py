@@ -56,6 +56,12 @@ def register(sub) -> None:
     a.set_defaults(func=run_abkowitz)
 
 
+def _failed(message: str) -> int:
+    """Report a fit that failed numerically (one line, exit status 1)."""
+    print(f"shipgnc identify: failed: {message}", file=sys.stderr)
+    return 1
+
+
 #: fewest samples a log needs for the Abkowitz fit (ours; the Nomoto fit asks for 20 too)
 MIN_ABKOWITZ_SAMPLES = 20
 
@@ -74,10 +80,8 @@ def run_abkowitz(args) -> int:
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         fit = AbkowitzFit(free=free).fit(logs)
     if fit.rank_ < len(fit.free_):   # some coefficients are not in the data: their std would read 0
-        print(f"shipgnc identify: failed: the logs identify only {fit.rank_} of the {len(fit.free_)} free "
-              "coefficients (Fisher rank); add tests that excite them (zigzags, turning circles) or fewer --free",
-              file=sys.stderr)
-        return 1
+        return _failed(f"the logs identify only {fit.rank_} of the {len(fit.free_)} free coefficients (Fisher "
+                       "rank); add tests that excite them (zigzags, turning circles) or fewer --free")
     summary = fit.summary()
     summary["identifiability"] = fit.identifiability(logs, labels=[str(p) for p in args.logs])
     if args.json:
@@ -114,13 +118,11 @@ def run_nomoto(args) -> int:
                 summary["validation_10s_ahead_rms_deg"] = math.degrees(fit.heading_rms(valid, horizon_s=10.0))
                 summary["validation_one_step_rms_deg"] = math.degrees(fit.heading_rms(valid, one_step=True))
         except (FitFailed, np.linalg.LinAlgError) as exc:
-            print(f"shipgnc identify: failed: {exc}", file=sys.stderr)
-            return 1
+            return _failed(str(exc))
     bad = sorted(k for k, v in summary.items() if isinstance(v, float) and not math.isfinite(v))
     if bad:
-        print(f"shipgnc identify: failed: the fit gives non-finite {', '.join(bad)} (check the logs' units: "
-              "time_s in s, angles in deg)", file=sys.stderr)
-        return 1
+        return _failed(f"the fit gives non-finite {', '.join(bad)} (check the logs' units: time_s in s, "
+                       "angles in deg)")
     if out is not None:
         write_outputs(fit, train, valid, summary, out)
     emit(summary, args.json, width=30)
