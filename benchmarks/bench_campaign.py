@@ -56,17 +56,18 @@ def _cases(n: int):
 
 def issue_time_run_case(case) -> dict:
     """:func:`~shipgnc.research.campaign_runner.run_case` with the single run of issue-11 time
-    (``previous_simulate`` and ``IssueTimeSpeedPI`` of bench_simulation); parsing, design and
-    metrics are today's, so it understates that time's cost."""
-    from shipgnc.benchmarks.bench_simulation import IssueTimeSpeedPI, previous_simulate
+    (``previous_simulate``, ``to_issue_time`` and ``issue_time_observe`` of bench_simulation);
+    parsing, design and metrics are today's, so it understates that time's cost."""
+    from shipgnc.benchmarks.bench_simulation import issue_time_observe, previous_simulate, to_issue_time
     from shipgnc.core.scenario import parse_scenario
     from shipgnc.research import campaign_runner as cr
     scenario = parse_scenario(case.scenario, "case.scenario")
     plant = cr.build_plant(scenario.plant, case.plant_params, scenario.current_ned_mps)
     controller = cr.make_designed_controller(case.controller, scenario, cr._nominal_plant(scenario),
                                              **dict(case.params))
-    controller.autopilot.speed = IssueTimeSpeedPI(**controller.autopilot.speed.params)
-    return cr._row(case, cr.run_id(case), previous_simulate(scenario, controller, plant, seed=case.seed))
+    to_issue_time(controller)
+    return cr._row(case, cr.run_id(case), previous_simulate(scenario, controller, plant, seed=case.seed,
+                                                            observe=issue_time_observe(plant)))
 
 
 def _build_lane_step(case) -> None:

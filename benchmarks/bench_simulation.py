@@ -4,12 +4,18 @@
   kept here verbatim as the reference -- the RK4 step in CasADi's virtual machine through one
   ``FunctionBuffer`` rebound to the next state row every step, and the info dict written key by
   key into per-key arrays; the same result assembly (``finish_run``) follows.
-* **Issue-time single run** (:func:`issue_time_controller` in :func:`previous_simulate`): the
-  single run as issue 11 measured it, which is the reference of its 2x target -- the previous
-  loop, and the vf-smc controller with its speed stage as it was then (:class:`IssueTimeSpeedPI`,
-  verbatim: the self-propulsion point solved again every step, NumPy-scalar shaft bounds).
-  Caching that point was one of the issue's asks, so the row "previous loop" above (today's
-  controller) understates the speed-up of the single run; both are shown.
+* **Issue-time single run** (:func:`issue_time_controller` and :func:`issue_time_observe` in
+  :func:`previous_simulate`): the single run as issue 11 measured it, which is the reference of
+  its 2x target -- the previous loop, the plant's observation and the vf-smc controller's
+  per-step code as they were then, each verbatim from commit 2401595 (the last before the
+  single-run work): the speed stage (:class:`IssueTimeSpeedPI`: the self-propulsion point
+  solved again every step, NumPy-scalar shaft bounds), the heading SMC
+  (:class:`IssueTimeHeadingSMC`), the path tracker (:class:`IssueTimePathTracker`: two
+  cross-track evaluations a step) and the observation (``Observation(...)`` built by keyword
+  handling). The issue's own breakdown (12 us a step, 3.3 of them the controller) includes that
+  code, so a reference with today's controller would understate the speed-up; the row "previous
+  loop, today's controller" shows the loop's share alone. Vector-field guidance and the cascade
+  are today's (their later changes are a bug fix and a constant, not speed).
 * **solve_ivp loop** (:func:`reference_loop`): the loop written the obvious way, the controller
   then ``scipy.integrate.solve_ivp`` (RK45) over each control interval.
 
@@ -27,14 +33,19 @@ import time as _time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from shipgnc.controllers.smc import SpeedPI
+from shipgnc.controllers.smc import HeadingSMC, SpeedPI
+from shipgnc.controllers.vector_field import VectorFieldGuidance
+from shipgnc.core.path import PathTracker
+from shipgnc.models.base import Observation
+from shipgnc.models.equations import kinematics
 from shipgnc.core.registry import make_controller, make_plant
 from shipgnc.core.scenario import load_scenario
 from shipgnc.core.simulator import finish_run, simulate
 
 
-def previous_simulate(scenario, controller, plant, seed=0):
-    """``simulate()``'s loop before issue 11 (VM step rebound each step, per-key info), same result."""
+def previous_simulate(scenario, controller, plant, seed=0, observe=None):
+    """``simulate()``'s loop before issue 11 (VM step rebound each step, per-key info), same result;
+    ``observe`` replaces ``plant.observe`` (:func:`issue_time_observe`)."""
     sim = scenario.simulation
     h = sim.control_period_s
     duration = scenario.duration_s
@@ -53,7 +64,7 @@ def previous_simulate(scenario, controller, plant, seed=0):
     buf.set_arg(1, memoryview(ubuf))
     wall0 = _time.perf_counter()
     controller.reset(scenario, plant, seed)
-    observe = plant.observe
+    observe = plant.observe if observe is None else observe
     path = scenario.path
     info_arrays: dict[str, np.ndarray] = {}
     status, message, success = "timeout", f"reached the scenario duration ({duration:g} s)", True
@@ -105,11 +116,106 @@ class IssueTimeSpeedPI(SpeedPI):
         return n
 
 
-def issue_time_controller():
-    """vf-smc with the issue-time speed stage: the controller of the issue's single-run measurement."""
-    controller = make_controller("vf-smc")
+def _sat(x: float) -> float:
+    """Saturation to [-1, 1], the boundary-layer replacement of sgn (issue-time helper, verbatim)."""
+    return -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
+
+
+class IssueTimeHeadingSMC(HeadingSMC):
+    """:class:`~shipgnc.controllers.smc.HeadingSMC`'s per-step code at issue time (verbatim, 2401595)."""
+
+    def _reference(self, psi: float, r: float, psi_d: float) -> tuple[float, float, float]:
+        if self.psi_ref is None:
+            self.psi_ref, self.r_ref = psi, r
+        w, dt = self.omega_ref, self.dt
+        acc = w * w * math.remainder(psi_d - self.psi_ref, 2 * math.pi) - 2.0 * w * self.r_ref
+        r_new = min(max(self.r_ref + acc * dt, -self.r_ref_max), self.r_ref_max)
+        acc = (r_new - self.r_ref) / dt
+        self.r_ref = r_new
+        self.psi_ref = math.remainder(self.psi_ref + r_new * dt, 2 * math.pi)
+        return self.psi_ref, r_new, acc
+
+    def __call__(self, psi: float, r: float, psi_d: float) -> tuple[float, dict]:
+        m, lam = self.model, self.lam
+        if self.use_reference:
+            psi_d, r_d, r_d_dot = self._reference(psi, r, psi_d)
+        else:
+            r_d = r_d_dot = 0.0
+        err = math.remainder(psi - psi_d, 2 * math.pi)
+        sigma = r_d - 2.0 * lam * err - lam * lam * self.z
+        sigma_dot = r_d_dot - 2.0 * lam * (r - r_d) - lam * lam * err
+        s = r - sigma
+        delta = (m.T_s * sigma_dot + (m.n3_s2_per_rad2 * r * r + m.n1) * sigma
+                 - self.K_d * s - self.eta * _sat(s / self.phi)) / m.K_per_s
+        saturated = abs(delta) >= self.rudder_max
+        if not (self.anti_windup and saturated and (delta > 0) == (err < 0)):
+            self.z += err * self.dt
+        return delta, {"psi_err": err, "s": s, "int_psi_err": self.z, "delta_smc": delta, "psi_ref": psi_d,
+                       "r_ref": r_d}
+
+
+class IssueTimePathTracker(PathTracker):
+    """:class:`~shipgnc.core.path.PathTracker` at issue time (verbatim, 2401595)."""
+
+    def update(self, x: float, y: float) -> tuple[float, float, int]:
+        path = self.path
+        last = path.n_segments - 1
+        while self.k < last:
+            _, s, _ = path.cross_track(x, y, self.k)
+            if s < path._segments[self.k][3] - self.switch_radius_m:
+                break
+            self.k += 1
+        ye, _, gamma = path.cross_track(x, y, self.k)
+        return ye, gamma, self.k
+
+
+class IssueTimeGuidance(VectorFieldGuidance):
+    """Today's vector-field guidance on the issue-time path tracker."""
+
+    def reset(self, scenario, plant, seed=None) -> None:
+        super().reset(scenario, plant, seed)
+        self.tracker = IssueTimePathTracker(scenario.path, self.switch_radius_m)
+
+
+def issue_time_observe(plant):
+    """The plant's ``observe`` at issue time (verbatim, 2401595) for the Abkowitz and nomoto
+    plants; None (today's) for any other."""
+    from shipgnc.models.abkowitz import AbkowitzPlant
+    from shipgnc.models.nomoto import NomotoPlant
+    if isinstance(plant, AbkowitzPlant):
+        def observe(x) -> Observation:
+            px, py, psi, su, sv, r, delta, n = x.tolist()
+            gx, gy, _ = kinematics(psi, su, sv, r, plant.current_ned_mps)
+            speed = math.hypot(gx, gy)
+            beta = math.remainder(math.atan2(gy, gx) - psi, 2 * math.pi) if speed > 1e-9 else 0.0
+            return Observation(px, py, psi, su, sv, r, speed, beta, delta, n)
+        return observe
+    if isinstance(plant, NomotoPlant):
+        def observe(x) -> Observation:
+            px, py, psi, surge, r, delta, n = x.tolist()
+            cx, cy = plant.current_ned_mps
+            if cx == 0.0 and cy == 0.0:
+                return Observation(px, py, psi, surge, 0.0, r, abs(surge), 0.0, delta, n)
+            gx, gy, _ = kinematics(psi, surge, 0.0, r, plant.current_ned_mps)
+            speed = math.hypot(gx, gy)
+            beta = math.remainder(math.atan2(gy, gx) - psi, 2 * math.pi) if speed > 1e-9 else 0.0
+            return Observation(px, py, psi, surge, 0.0, r, speed, beta, delta, n)
+        return observe
+    return None
+
+
+def to_issue_time(controller):
+    """A vf-smc cascade given the issue-time per-step code: speed stage, heading SMC (the same
+    parameters: only the class changes) and path tracker."""
     controller.autopilot.speed = IssueTimeSpeedPI(**controller.autopilot.speed.params)
+    controller.autopilot.heading.__class__ = IssueTimeHeadingSMC
+    controller.guidance.__class__ = IssueTimeGuidance
     return controller
+
+
+def issue_time_controller():
+    """vf-smc with the issue-time per-step code: the controller of the issue's single-run measurement."""
+    return to_issue_time(make_controller("vf-smc"))
 
 
 def reference_loop(scenario, controller, plant) -> np.ndarray:
@@ -168,16 +274,17 @@ def main(quick: bool = False) -> str:
     for plant_name in ("tanker-model", "nomoto"):
         sc = base.replace(plant=plant_name)
         plant = make_plant(plant_name)
+        obs_issue = issue_time_observe(plant)
         new = simulate(sc, make_controller("vf-smc"), plant, compile_step=True)   # compile (cached) and warm up
         old = previous_simulate(sc, make_controller("vf-smc"), plant)
-        issue = previous_simulate(sc, issue_time_controller(), plant)
+        issue = previous_simulate(sc, issue_time_controller(), plant, observe=obs_issue)
         same = ("yes" if np.array_equal(new.states, old.states) and np.array_equal(new.states, issue.states)
                 else f"max diff {max(np.max(np.abs(new.states - o.states)) for o in (old, issue)):.1e}")
         t_new, t_old, t_issue = [], [], []
         for _ in range(repeats):  # interleaved, so a burst of load hits all three
             t_new.append(_cpu(lambda: simulate(sc, make_controller("vf-smc"), plant)))
             t_old.append(_cpu(lambda: previous_simulate(sc, make_controller("vf-smc"), plant)))
-            t_issue.append(_cpu(lambda: previous_simulate(sc, issue_time_controller(), plant)))
+            t_issue.append(_cpu(lambda: previous_simulate(sc, issue_time_controller(), plant, observe=obs_issue)))
         med, med_old, med_issue = statistics.median(t_new), statistics.median(t_old), statistics.median(t_issue)
         ref = statistics.median(_cpu(lambda: reference_loop(sc, make_controller("vf-smc"), plant))
                                 for _ in range(1 if quick else 3))
