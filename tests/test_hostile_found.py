@@ -170,7 +170,21 @@ def test_a_log_in_the_wrong_units_is_a_reported_failure_with_nothing_written(tmp
                                         tmp_path, out, STATS)
     assert code == 1 and not out.exists()
     assert stdout.strip() == ""   # no half answer, no LAPACK text, under --json
-    assert "units" in err.strip().splitlines()[-1]
+    _one_line(err, "failed", "units")   # no CasADi "NaN detected" warnings before it
+
+
+@pytest.mark.parametrize("time_factor, angle_factor", [(1000.0, 1.0), (1.0, 3.14159 / 180.0)])
+def test_a_failed_identify_prints_its_one_line_and_no_casadi_warnings(tmp_path, time_factor, angle_factor):
+    """As a user sees it, in a process of its own: CasADi's C++ warnings (nlp_grad_f "NaN detected",
+    three of them before the failed line with the angles in rad) are gone, whatever reaches fd 2."""
+    import subprocess
+    import sys
+    log = _zigzag_log(tmp_path, time_factor, angle_factor)
+    proc = subprocess.run([sys.executable, "-m", "shipgnc.research.cli", "identify", "nomoto", str(log), "--json"],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 1 and proc.stdout == "", proc.stderr
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("shipgnc identify: failed:") and "units" in lines[0], proc.stderr
 
 
 def test_a_log_longer_than_the_limit_is_refused_by_line(tmp_path):

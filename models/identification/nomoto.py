@@ -246,10 +246,8 @@ class NomotoFit:
         J = 0.5 * (ca.sumsqr(e) + e0 ** 2) / n
         ends = X[:, [(j + 1) * M - 1 for j in range(nseg - 1)]]
         g = ca.vec((nodes[:, 1:] - ends) / ca.DM([1.0, r_scale]))
-        nlp = {"x": ca.vertcat(z, ca.vec(S)), "f": J, "g": g}
-        solver = ca.nlpsol("nomoto_ms", "ipopt", nlp, {
-            "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-            "ipopt.tol": 1e-12, "ipopt.acceptable_tol": 1e-9, "ipopt.max_iter": int(self.max_iter)})
+        w_all = ca.vertcat(z, ca.vec(S))
+        nlp = {"x": w_all, "f": J, "g": g}
         node_idx = np.arange(nseg) * M
         S0 = np.vstack([psi[node_idx], r_guess[node_idx] / r_scale])
         lbx = np.full(4 + 2 * nseg, -np.inf)
@@ -260,7 +258,20 @@ class NomotoFit:
         z0[2] = max(z0[2], 0.0)
         if not self.free_n1 and z0[3] <= 0:
             z0[3] = 1.0
-        sol = solver(x0=np.concatenate([z0, S0.ravel(order="F")]), lbx=lbx, lbg=0.0, ubg=0.0)
+        w0 = np.concatenate([z0, S0.ravel(order="F")])
+        # A log in the wrong units (ms for s, rad for deg) gives a start whose segments overflow:
+        # refused here, before IPOPT, whose first evaluation would only find the same NaN.
+        f0, g0 = (np.asarray(v, dtype=float) for v in ca.Function("nomoto_ms_start", [w_all], [J, g])(w0))
+        if not (np.all(np.isfinite(f0)) and np.all(np.isfinite(g0))):
+            raise FitFailed(f"the model started from the least-squares estimate is not finite over a "
+                            f"{self.segment_s:g} s shooting segment; check the log's units (time_s in s, "
+                            "angles in deg)")
+        # show_eval_warnings off: a NaN met during the iterations (a trial step too long) is IPOPT's
+        # to handle by backtracking, or ends in a return status we report; CasADi would print each
+        solver = ca.nlpsol("nomoto_ms", "ipopt", nlp, {
+            "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "show_eval_warnings": False,
+            "ipopt.tol": 1e-12, "ipopt.acceptable_tol": 1e-9, "ipopt.max_iter": int(self.max_iter)})
+        sol = solver(x0=w0, lbx=lbx, lbg=0.0, ubg=0.0)
         stats = solver.stats()
         xopt = np.asarray(sol["x"]).ravel()
         theta = xopt[:4] * p_scale
