@@ -7,9 +7,10 @@
   the next ``--resume``. ``pandas.read_parquet(DIR / "results.parquet")`` reads the whole
   dataset; :func:`read_results` also de-duplicates by ``run_id`` (a run finished twice, which a
   kill between writing a part and stopping cannot cause but a hand-copied part could).
-* **Manifest.** The spec text, its SHA-256, the number of runs, the package versions and the
-  start time, written atomically before the first run. ``--resume`` refuses a DIR whose
-  manifest holds another spec.
+* **Manifest.** The spec text, its SHA-256, the number of runs, the package versions, the start
+  time and the manifest's ``format`` (:data:`MANIFEST_FORMAT`), written atomically before the
+  first run. ``--resume`` refuses a DIR whose manifest holds another spec or another format;
+  :func:`read_manifest` checks one for ``shipgnc summarize``.
 * **Lock.** ``DIR/.lock`` held with an exclusive, non-blocking ``fcntl.flock`` for the whole
   campaign: a second campaign into the same DIR is refused at once (the lock dies with its
   process, so a killed campaign never leaves DIR locked).
@@ -26,10 +27,14 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from shipgnc.core.result import atomic_write, atomic_write_text
+from shipgnc.core.params import short_repr
+from shipgnc.core.result import atomic_write, atomic_write_text, read_text_file
 
 RESULTS = "results.parquet"
 MANIFEST = "manifest.json"
+#: the manifest layout this version writes and reads (a manifest without the key is format 1,
+#: the layout written before the key was added)
+MANIFEST_FORMAT = 1
 
 
 class StoreError(ValueError):
@@ -161,6 +166,9 @@ class ResultStore:
             if not isinstance(old, dict):
                 raise StoreError(f"--out: {manifest} is not a campaign manifest (a JSON object); "
                                  "choose another directory")
+            if old.get("format", 1) != MANIFEST_FORMAT or isinstance(old.get("format"), bool):
+                raise StoreError(f"--out: {manifest}: format {short_repr(old.get('format'))} is not a manifest "
+                                 f"format this shipgnc reads ({MANIFEST_FORMAT}); choose another directory")
             if not self.resume:
                 raise StoreError(f"--out: {self.dir} already holds a campaign; add --resume to continue it "
                                  "or choose another directory")
@@ -178,7 +186,7 @@ class ResultStore:
         self._seq = 1 + max([int(p.name.split("-")[1]) for p in existing] or [0])
         if not manifest.is_file():
             atomic_write_text(manifest, json.dumps({
-                "spec": self.spec_text, "spec_sha256": self.hash, "runs": self.n_runs,
+                "format": MANIFEST_FORMAT, "spec": self.spec_text, "spec_sha256": self.hash, "runs": self.n_runs,
                 "versions": self.versions, "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
                 "results": RESULTS}, indent=2) + "\n")
 
@@ -255,3 +263,67 @@ def read_results(directory, columns: Iterable[str] | None = None):
     if frame.empty:
         raise ValueError(f"{directory}: the campaign results hold no runs")
     return frame
+
+
+def _campaign_root(directory) -> Path:
+    """The campaign directory of ``directory`` (itself, or the parent of a results.parquet folder)."""
+    root = Path(directory)
+    return root.parent if root.name == RESULTS and not (root / RESULTS).is_dir() else root
+
+
+def read_manifest(directory) -> dict | None:
+    """The checked manifest of the campaign in ``directory``, or None if it has none.
+
+    A manifest that is there but cannot be trusted is a :class:`StoreError` naming the file and
+    the field: unreadable, not a JSON object, another ``format`` than :data:`MANIFEST_FORMAT`,
+    ``spec`` not text, ``spec_sha256`` not the SHA-256 of ``spec`` (edited or damaged), ``runs``
+    not a count, ``results`` naming another folder than ``results.parquet``.
+    """
+    path = _campaign_root(directory) / MANIFEST
+    if not os.path.lexists(path):
+        return None
+    try:
+        data = json.loads(read_text_file(path, "campaign manifest"))
+    except FileNotFoundError as exc:   # a folder, a dangling link, a device under that name
+        raise StoreError(str(exc)) from None
+    except RecursionError:
+        raise StoreError(f"{path}: not a campaign manifest (JSON nested too deeply)") from None
+    except json.JSONDecodeError as exc:
+        raise StoreError(f"{path}: not a campaign manifest (invalid JSON: {exc.msg} at line {exc.lineno})") from None
+    if not isinstance(data, dict):
+        raise StoreError(f"{path}: not a campaign manifest (a JSON object), got a JSON {type(data).__name__}")
+    fmt = data.get("format", 1)
+    if isinstance(fmt, bool) or fmt != MANIFEST_FORMAT:
+        raise StoreError(f"{path}: format: {short_repr(fmt)} is not a manifest format this shipgnc reads "
+                         f"({MANIFEST_FORMAT})")
+    spec = data.get("spec")
+    if not isinstance(spec, str):
+        raise StoreError(f"{path}: spec: expected the campaign's spec text, got {short_repr(spec)}")
+    if data.get("spec_sha256") != spec_hash(spec):
+        raise StoreError(f"{path}: spec_sha256: {short_repr(data.get('spec_sha256'))} is not the SHA-256 of "
+                         f"its spec ({spec_hash(spec)[:12]}...); the manifest was edited or damaged")
+    runs = data.get("runs")
+    if isinstance(runs, bool) or not isinstance(runs, int) or runs < 0:
+        raise StoreError(f"{path}: runs: expected the number of runs (an integer >= 0), got {short_repr(runs)}")
+    if data.get("results", RESULTS) != RESULTS:
+        raise StoreError(f"{path}: results: {short_repr(data.get('results'))} is not {RESULTS!r}")
+    return data
+
+
+def manifest_notes(directory, manifest: dict | None, frame) -> list[str]:
+    """One-line warnings about ``frame`` (the :func:`read_results` of ``directory``) against its
+    manifest: none, or an unfinished campaign. More distinct runs than the manifest's ``runs``
+    (parts of another campaign mixed in) is a :class:`StoreError`. ``runs = 0`` (a store opened
+    without a count) checks nothing."""
+    path = _campaign_root(directory) / MANIFEST
+    if manifest is None:
+        return [f"{path} is missing: the results are summarised without a spec to check them against "
+                "(a results directory copied without its manifest?)"]
+    n, runs = len(frame), manifest["runs"]
+    if runs and n > runs:
+        raise StoreError(f"{path}: runs: the campaign has {runs} runs but {RESULTS} holds {n} distinct run_id; "
+                         "parts of another campaign are mixed in")
+    if runs and n < runs:
+        return [f"{n} of the campaign's {runs} runs are in {_campaign_root(directory)} (unfinished: "
+                "shipgnc campaign SPEC --out DIR --resume continues it)"]
+    return []

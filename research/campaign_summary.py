@@ -10,6 +10,12 @@ Outcomes are kept apart (a collision is never a success):
 * ``success`` = arrived; a run that reaches the scenario duration without arriving or colliding
   is neither a success nor a collision (``timeout``).
 
+Metric values are summarised over the runs where they are defined and physical: NaN (undefined,
+e.g. the clearance of a scenario without obstacles) is left out, and so is a value beyond
+:data:`PHYSICAL_LIMIT` in magnitude or infinite (no run of a valid scenario reaches it: a damaged
+or foreign results file, or a run that diverged), which is counted (:func:`out_of_range`) and
+reported by ``shipgnc summarize``, never averaged into an overflow.
+
 Rates carry the Wilson score interval (95 %, z = 1.96; Wilson 1927, JASA 22:209), which stays
 inside [0, 1] and is not degenerate at 0 or n successes, unlike the normal approximation.
 """
@@ -64,9 +70,30 @@ def outcomes(frame) -> dict[str, np.ndarray]:
     return {"failed": failed, "collided": collided, "arrived": arrived, "timeout": ~(failed | collided | arrived)}
 
 
-def _finite(values) -> np.ndarray:
+#: largest magnitude of a metric in metres or seconds that a run can reach (ours): a valid scenario
+#: keeps coordinates within 1 000 km and runs at most 500 000 control steps of at most 10 s at
+#: below 50 m/s, so no distance exceeds 2.5e8 m and no time 5e6 s. Beyond it a value is not
+#: physical, and within it sums and differences of a few thousand values cannot overflow.
+PHYSICAL_LIMIT = 1e9
+
+
+def _in_range(values) -> np.ndarray:
+    """The values in [-PHYSICAL_LIMIT, PHYSICAL_LIMIT] (NaN, +-inf and unphysical ones left out)."""
     v = np.asarray(values, dtype=float)
-    return v[np.isfinite(v)]
+    return v[np.abs(v) <= PHYSICAL_LIMIT]
+
+
+def out_of_range(frame, columns: Sequence[str] | None = None) -> dict[str, int]:
+    """Per metric column (default :data:`DISTRIBUTIONS`) present in ``frame``: how many values are
+    infinite or beyond :data:`PHYSICAL_LIMIT` in magnitude (only columns with at least one)."""
+    out = {}
+    for col in columns if columns is not None else [c for c, _ in DISTRIBUTIONS]:
+        if col in frame:
+            v = np.asarray(frame[col], dtype=float)
+            k = int(np.count_nonzero(~np.isnan(v) & ~(np.abs(v) <= PHYSICAL_LIMIT)))
+            if k:
+                out[col] = k
+    return out
 
 
 def summarize_campaign(frame, by: Sequence[str] = ()):
@@ -91,19 +118,21 @@ def summarize_campaign(frame, by: Sequence[str] = ()):
         row.update({"runs": n, "failed": int(oc["failed"].sum()),
                     "success_rate": s / n if n else math.nan, "success_lo": s_lo, "success_hi": s_hi,
                     "collision_rate": c / n if n else math.nan, "collision_lo": c_lo, "collision_hi": c_hi,
-                    "converged_rate": float(np.isfinite(conv).mean()) if n else math.nan,
-                    "mean_convergence_time_s": float(_finite(conv).mean()) if _finite(conv).size else math.nan,
-                    "max_abs_cross_track_m": float(np.max(_finite(g["max_abs_cross_track_m"])))
-                    if "max_abs_cross_track_m" in g and _finite(g["max_abs_cross_track_m"]).size else math.nan,
-                    "mean_final_abs_cross_track_m": float(_finite(g.get("final_abs_cross_track_m", [])).mean())
-                    if _finite(g.get("final_abs_cross_track_m", [])).size else math.nan})
+                    "converged_rate": float((np.abs(conv) <= PHYSICAL_LIMIT).mean()) if n else math.nan,
+                    "mean_convergence_time_s": float(_in_range(conv).mean()) if _in_range(conv).size else math.nan,
+                    "max_abs_cross_track_m": float(np.max(_in_range(g["max_abs_cross_track_m"])))
+                    if "max_abs_cross_track_m" in g and _in_range(g["max_abs_cross_track_m"]).size else math.nan,
+                    "mean_final_abs_cross_track_m": float(_in_range(g.get("final_abs_cross_track_m", [])).mean())
+                    if _in_range(g.get("final_abs_cross_track_m", [])).size else math.nan})
         out.append(row)
     return pd.DataFrame(out)
 
 
 def distribution_table(frame, by: str = "controller"):
     """Per ``by`` value: outcome rates with Wilson intervals and median / 5th / 95th percentiles of
-    the :data:`DISTRIBUTIONS` metrics (finite values only; clearance only where there are obstacles)."""
+    the :data:`DISTRIBUTIONS` metrics over the runs where each is defined and physical (see the
+    module docstring; clearance only where there are obstacles), and ``<metric>_runs``, the number
+    of those runs (0: the percentiles are NaN)."""
     import pandas as pd
     rows = []
     for name, g in frame.groupby(by, sort=True) if by in frame else [("all", frame)]:
@@ -115,10 +144,11 @@ def distribution_table(frame, by: str = "controller"):
             lo, hi = wilson_interval(k, n)
             row[f"{label}_rate"], row[f"{label}_lo"], row[f"{label}_hi"] = k / n, lo, hi
         for col, _ in DISTRIBUTIONS:
-            v = _finite(g[col]) if col in g else np.zeros(0)
+            v = _in_range(g[col]) if col in g else np.zeros(0)
             row[f"{col}_median"] = float(np.median(v)) if v.size else math.nan
             row[f"{col}_p05"] = float(np.percentile(v, 5)) if v.size else math.nan
             row[f"{col}_p95"] = float(np.percentile(v, 95)) if v.size else math.nan
+            row[f"{col}_runs"] = int(v.size)
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -128,7 +158,10 @@ def summary_figure(frame, by: str = "controller", title: str | None = None):
     from shipgnc.research.plotting import figure, figure_text
     names = sorted(frame[by].dropna().unique()) if by in frame else ["all"]
     shown = [figure_text(n) for n in names]
-    cols = [(c, label) for c, label in DISTRIBUTIONS if c in frame and _finite(frame[c]).size]
+    cols = [(c, label) for c, label in DISTRIBUTIONS if c in frame and _in_range(frame[c]).size]
+    excluded = sum(out_of_range(frame).values())
+    if excluded:   # the box plots leave them out: the figure says so
+        title = f"{title or ''} ({excluded} metric values infinite or beyond +-{PHYSICAL_LIMIT:g} left out)".strip()
     fig, axes = figure(1, 1 + len(cols), size=(3.2 * (1 + len(cols)), 3.4))
     axes = np.atleast_1d(axes)
     ax = axes[0]
@@ -149,7 +182,7 @@ def summary_figure(frame, by: str = "controller", title: str | None = None):
     ax.set_ylabel("rate (-), 95 % Wilson interval")
     ax.legend(fontsize=7)
     for ax, (col, label) in zip(axes[1:], cols):
-        data = [_finite(frame[frame[by] == name][col]) if by in frame else _finite(frame[col]) for name in names]
+        data = [_in_range(frame[frame[by] == name][col]) if by in frame else _in_range(frame[col]) for name in names]
         keep = [i for i, d in enumerate(data) if d.size]
         ax.boxplot([data[i] for i in keep], showfliers=False)
         ax.set_xticks(np.arange(1, len(keep) + 1), [shown[i] for i in keep], rotation=30, ha="right")
