@@ -161,8 +161,9 @@ class ResultStore:
         if manifest.is_file():
             try:
                 old = json.loads(manifest.read_text(encoding="utf-8"))
-            except (OSError, ValueError):
-                old = {}
+            except (OSError, ValueError, RecursionError) as exc:   # not "another spec": not a manifest at all
+                raise StoreError(f"--out: {manifest} is not a readable campaign manifest "
+                                 f"({type(exc).__name__}); choose another directory") from None
             if not isinstance(old, dict):
                 raise StoreError(f"--out: {manifest} is not a campaign manifest (a JSON object); "
                                  "choose another directory")

@@ -135,7 +135,8 @@ def distribution_table(frame, by: str = "controller"):
     of those runs (0: the percentiles are NaN)."""
     import pandas as pd
     rows = []
-    for name, g in frame.groupby(by, sort=True) if by in frame else [("all", frame)]:
+    # dropna=False: runs whose ``by`` value is missing are a group of their own, not left out
+    for name, g in frame.groupby(by, sort=True, dropna=False) if by in frame else [("all", frame)]:
         n = len(g)
         oc = outcomes(g)
         row = {by: name, "runs": n, "failed": int(oc["failed"].sum())}

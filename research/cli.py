@@ -35,6 +35,8 @@ COMMAND_MODULES = (
     "shipgnc.research.commands.design",
 )
 EXIT_BAD_INPUT, EXIT_SOFTWARE, EXIT_SIGINT, EXIT_SIGTERM = 2, 70, 130, 143
+#: a reader of stdout that went away (``shipgnc ... | head``): 128 + SIGPIPE, what a shell reports
+EXIT_SIGPIPE = 141
 
 
 class UsageError(ValueError):
@@ -98,6 +100,15 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
     print(f"shipgnc: warning: {_one_line(message)}", file=sys.stderr if file is None else file)
 
 
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null (after a broken pipe; see the Python docs' note on SIGPIPE)."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):   # stdout without a file descriptor (captured in a test)
+        pass
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``shipgnc`` script; returns the exit status (2 on bad input)."""
     parser = build_parser()
@@ -109,13 +120,20 @@ def main(argv: list[str] | None = None) -> int:
     with _sigterm_raises(), warnings.catch_warnings():
         warnings.showwarning = _show_warning  # one line a warning, like the errors (restored on exit)
         try:
-            return int(args.func(args) or 0)
+            status = int(args.func(args) or 0)
+            sys.stdout.flush()   # here, so that a reader gone away is a BrokenPipeError below
+            return status
         except (ValueError, FileNotFoundError, IsADirectoryError) as exc:
             print(f"shipgnc {args.command}: error: {_one_line(exc)}", file=sys.stderr)
             return EXIT_BAD_INPUT
         except RecursionError:  # a parser recursing into pathologically nested input
             print(f"shipgnc {args.command}: error: input nested too deeply", file=sys.stderr)
             return EXIT_BAD_INPUT
+        except BrokenPipeError:
+            # the reader closed the pipe (``| head``): not an error of ours, and nothing more to
+            # say; stdout goes to /dev/null so that the interpreter's own flush at exit is quiet
+            _silence_stdout()
+            return EXIT_SIGPIPE
         except KeyboardInterrupt:
             print(f"shipgnc {args.command}: interrupted", file=sys.stderr)
             return EXIT_SIGINT

@@ -275,3 +275,21 @@ def test_summarize_refuses_parts_that_no_campaign_wrote(tmp_path):
         code, _, err = check_invariant(["summarize", str(d), "--out", str(out), "--json"], tmp_path, out, STATS)
         assert code == 2 and not out.exists(), label
         _one_line(err)
+
+
+@pytest.mark.parametrize("argv", [["plants", "--json"], ["plants"]])
+def test_a_reader_that_went_away_is_exit_141_without_a_word(argv):
+    """``shipgnc ... | head``: the pipe's reader is gone before the output is written. Found:
+    'internal error (BrokenPipeError ...)', exit 70. Now 128 + SIGPIPE, as a shell reports, and
+    nothing on stderr (not even Python's 'Exception ignored' at exit)."""
+    import subprocess
+    import sys
+    read_end, write_end = os.pipe()
+    os.close(read_end)   # every write to the pipe now fails with EPIPE
+    try:
+        proc = subprocess.run([sys.executable, "-m", "shipgnc.research.cli", *argv], stdout=write_end,
+                              stderr=subprocess.PIPE, timeout=120)
+    finally:
+        os.close(write_end)
+    assert proc.returncode == 141, proc.stderr
+    assert proc.stderr == b""

@@ -216,3 +216,27 @@ def test_a_store_written_manifest_summarises_without_a_word_and_refuses_a_foreig
     (d / MANIFEST).write_text(json.dumps(manifest))
     with pytest.raises(StoreError, match="format 7"):
         ResultStore(d, SPEC_TEXT, resume=True, n_runs=3).open()
+
+
+@pytest.mark.parametrize("text", ["{not json", "\xff\xfe", "[" * 100000])
+def test_resume_on_a_manifest_that_is_not_json_says_so_not_another_spec(tmp_path, text):
+    """Found: --resume on a damaged manifest said 'holds a campaign of another spec'."""
+    d = tmp_path / "camp"
+    with ResultStore(d, SPEC_TEXT, n_runs=3) as store:
+        store.append([{"run_id": "r0", "status": "arrived", "controller": "vf-smc", "success": True,
+                       "arrived": True, "collided": False}])
+    (d / MANIFEST).write_bytes(text.encode("latin-1") if text == "\xff\xfe" else text.encode())
+    for resume in (True, False):
+        with pytest.raises(StoreError, match="not a readable campaign manifest") as info:
+            ResultStore(d, SPEC_TEXT, resume=resume, n_runs=3).open()
+        assert "another spec" not in str(info.value) and "--resume" not in str(info.value)
+
+
+def test_runs_without_a_by_value_are_a_group_of_their_own():
+    """Found: distribution_table dropped the runs whose --by value is missing (pandas' default)."""
+    import pandas as pd
+    frame = pd.DataFrame({"controller": ["a", "a", None, None, None], "status": ["arrived"] * 5,
+                          "success": [True] * 5, "arrived": [True] * 5, "collided": [False] * 5,
+                          "path_length_m": [1.0, 2.0, 3.0, 4.0, 5.0]})
+    table = distribution_table(frame, by="controller")
+    assert int(table["runs"].sum()) == 5 and sorted(table["runs"].tolist()) == [2, 3]
