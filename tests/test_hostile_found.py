@@ -293,3 +293,21 @@ def test_a_reader_that_went_away_is_exit_141_without_a_word(argv):
         os.close(write_end)
     assert proc.returncode == 141, proc.stderr
     assert proc.stderr == b""
+
+
+def test_a_log_in_radians_that_still_fits_gets_a_one_line_hint(tmp_path):
+    """Found: with --free-n1 a zigzag written in radians fits (exit 0, n3 about 3e5 s^2/rad^2)
+    and nothing says the units are wrong. A one-line warning names the log and the largest
+    rudder angle; a log in degrees gets none."""
+    from shipgnc.research.commands.identify import RADIANS_HINT_RUDDER_DEG
+    rad = _zigzag_log(tmp_path, 1.0, 3.14159 / 180.0)
+    code, _, err = check_invariant(["identify", "nomoto", str(rad), "--free-n1", "--json"], tmp_path, None, STATS)
+    assert code in (0, 1)   # whether the fit converges or not, the hint comes first
+    hint = [ln for ln in err.splitlines() if "radians" in ln]
+    assert len(hint) == 1 and str(rad) in hint[0] and "0.349" in hint[0], err
+    assert RADIANS_HINT_RUDDER_DEG <= 2.0
+    deg = tmp_path / "deg"
+    deg.mkdir()
+    code, _, err = check_invariant(["identify", "nomoto", str(_zigzag_log(deg, 1.0, 1.0)), "--json"],
+                                   tmp_path, None, STATS)
+    assert code == 0 and "radians" not in err, err

@@ -56,10 +56,36 @@ def register(sub) -> None:
     a.set_defaults(func=run_abkowitz)
 
 
-def _failed(message: str) -> int:
-    """Report a fit that failed numerically (one line, exit status 1)."""
-    print(f"shipgnc identify: failed: {message}", file=sys.stderr)
+def _failed(message: str, hint: str = "") -> int:
+    """Report a fit that failed numerically (one line with the unit hint, exit status 1)."""
+    print(f"shipgnc identify: failed: {message}" + (f" ({hint})" if hint else ""), file=sys.stderr)
     return 1
+
+
+#: a log whose largest rudder angle is below this (deg) was most likely written in radians: no
+#: manoeuvring test steers with less (ITTC zigzags use 10 or 20 deg; ours, a hint, not a refusal)
+RADIANS_HINT_RUDDER_DEG = 1.0
+
+
+def unit_hints(pairs) -> str:
+    """The hint for the (path, log) ``pairs`` whose angles look like radians written into the
+    degree columns ('' for none): one sentence a log, joined."""
+    hints = []
+    for path, log in pairs:
+        if log is None or not log.n:
+            continue
+        largest = math.degrees(float(np.max(np.abs(log.rudder_rad))))
+        if 0.0 < largest < RADIANS_HINT_RUDDER_DEG:
+            hints.append(f"{path}: the largest rudder angle is {largest:.3g} deg; rudder_deg and heading_deg "
+                         "are degrees: were they written in radians?")
+    return "; ".join(hints)
+
+
+def _report(hint: str) -> None:
+    """A fit that succeeded despite a unit hint: the hint as one warning line."""
+    if hint:
+        import warnings
+        warnings.warn(hint, UserWarning, stacklevel=2)
 
 
 #: fewest samples a log needs for the Abkowitz fit (ours; the Nomoto fit asks for 20 too)
@@ -73,6 +99,7 @@ def run_abkowitz(args) -> int:
     from shipgnc.core.result import jsonable
     free = DEFAULT_FREE if args.free is None else tuple(f.strip() for f in args.free.split(",") if f.strip())
     logs = [read_log(p) for p in args.logs]
+    hint = unit_hints(zip(args.logs, logs))
     for path, log in zip(args.logs, logs):
         if log.n < MIN_ABKOWITZ_SAMPLES:
             raise ValueError(f"{path}: {log.n} samples; at least {MIN_ABKOWITZ_SAMPLES} are needed "
@@ -81,7 +108,8 @@ def run_abkowitz(args) -> int:
         fit = AbkowitzFit(free=free).fit(logs)
     if fit.rank_ < len(fit.free_):   # some coefficients are not in the data: their std would read 0
         return _failed(f"the logs identify only {fit.rank_} of the {len(fit.free_)} free coefficients (Fisher "
-                       "rank); add tests that excite them (zigzags, turning circles) or fewer --free")
+                       "rank); add tests that excite them (zigzags, turning circles) or fewer --free", hint)
+    _report(hint)
     summary = fit.summary()
     summary["identifiability"] = fit.identifiability(logs, labels=[str(p) for p in args.logs])
     if args.json:
@@ -106,6 +134,7 @@ def run_nomoto(args) -> int:
     out = OutputDir(args.out, command="identify").check() if args.out else None
     train = read_log(args.train)
     valid = read_log(args.validate) if args.validate else None
+    hint = unit_hints(((args.train, train), (args.validate, valid)))
     # a numerical failure is found below and reported (exit 1), without NumPy's warnings before it
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         try:
@@ -118,11 +147,12 @@ def run_nomoto(args) -> int:
                 summary["validation_10s_ahead_rms_deg"] = math.degrees(fit.heading_rms(valid, horizon_s=10.0))
                 summary["validation_one_step_rms_deg"] = math.degrees(fit.heading_rms(valid, one_step=True))
         except (FitFailed, np.linalg.LinAlgError) as exc:
-            return _failed(str(exc))
+            return _failed(str(exc), hint)
     bad = sorted(k for k, v in summary.items() if isinstance(v, float) and not math.isfinite(v))
     if bad:
         return _failed(f"the fit gives non-finite {', '.join(bad)} (check the logs' units: time_s in s, "
-                       "angles in deg)")
+                       "angles in deg)", hint)
+    _report(hint)
     if out is not None:
         write_outputs(fit, train, valid, summary, out)
     emit(summary, args.json, width=30)
