@@ -9,7 +9,9 @@ conflict domains (:class:`~shipgnc.controllers.velocity_obstacle.ConflictDomain`
 shape (N,) or (N, n_obstacles). Each step then evaluates, with NumPy over the batch, the same
 expressions in the same order as the scalar laws:
 
-* path tracking and cross-track error, eq. (3) (:class:`shipgnc.core.path.PathTracker`);
+* path tracking and cross-track error, eq. (3) (:class:`shipgnc.core.path.PathTracker`), and the
+  look-ahead switch of the vector-field guidance near the end of a segment (the scalar guidance's
+  own method, called for the runs that are there: it is rare and branches on the field);
 * vector-field guidance, eq. (11), or LOS / cross-track LOS / ILOS
   (:mod:`shipgnc.controllers.vector_field`, :mod:`shipgnc.controllers.los`);
 * the risk-gated repelling field, eqs. (16)-(25), with the exact VO cone edges, side latching
@@ -99,6 +101,15 @@ def _col(values, dtype=float) -> np.ndarray:
     return np.array(list(values), dtype=dtype)
 
 
+class _Observed:
+    """What the scalar guidance's look-ahead switch reads of an observation."""
+
+    __slots__ = ("x", "y", "U")
+
+    def __init__(self, x: float, y: float, U: float):
+        self.x, self.y, self.U = x, y, U
+
+
 class BatchedSMCStack:
     """N cascades guidance -> SMC autopilot stepped together (see the module docstring)."""
 
@@ -150,6 +161,13 @@ class BatchedSMCStack:
             self.delta_m = _col(x.delta_m for x in g)
             self.k_theta, self.theta0 = _col(x.k_theta for x in g), _col(x.theta0 for x in g)
         self.field = BatchedObstacleField(g)
+        # the look-ahead switch (VectorFieldGuidance._lookahead_switch) where it can act: a reach
+        # field (run as it is, ship by ship) on a path with a turn
+        look = [] if self.is_los else [
+            i for i in self.field.scalar_rows
+            if g[i].path_lookahead and self.last_seg[i] > 0 and g[i].field.settings.variant == "reach"]
+        self.look_rows = np.array(look, dtype=int)
+        self.look_horizon = np.array([g[i].field.horizon_m for i in look])
         # U_d near an obstacle, computed as the scalar guidance does (path speed * ratio)
         self.speed_slow = np.array([sp * r for sp, r in zip(self.speed, self.field.slow_ratio)])
         hs = [c.autopilot.heading for c in cs]
@@ -216,6 +234,30 @@ class BatchedSMCStack:
         dx, dy = x - x0, y - y0
         return -dx * s + dy * c, gamma, k
 
+    def _lookahead(self, t, obs, ye, gamma, k):
+        """The look-ahead switch of the scalar guidance (its own method, on run i's floats) for
+        the runs that are within the reach horizon of the end of a segment that is not their last."""
+        rows = self.look_rows
+        kr = k[rows]
+        x, y = obs["x"][rows], obs["y"][rows]
+        along = (x - self.seg_x0[rows, kr]) * self.seg_c[rows, kr] + (y - self.seg_y0[rows, kr]) * self.seg_s[rows, kr]
+        near_end = (kr < self.last_seg[rows]) & (self.seg_len[rows, kr] - along < self.look_horizon)
+        if not near_end.any():
+            return ye, gamma, k
+        switched = False
+        for i in rows[near_end]:
+            o = _Observed(float(obs["x"][i]), float(obs["y"][i]), float(obs["U"][i]))
+            ki = int(k[i])
+            ye_i, gamma_i, k_i = self.controllers[i].guidance._lookahead_switch(t, o, float(ye[i]), float(gamma[i]), ki)
+            if k_i != ki:
+                if not switched:
+                    ye, gamma, k, switched = ye.copy(), gamma.copy(), k.copy(), True
+                ye[i], gamma[i], k[i] = ye_i, gamma_i, k_i
+        if switched:
+            self.k = k
+            self._segment_rows(k)
+        return ye, gamma, k
+
     def _guidance(self, t, obs):
         x, y = obs["x"], obs["y"]
         ye, gamma, k = self._track(x, y)
@@ -233,6 +275,8 @@ class BatchedSMCStack:
             info = {"y_e": ye, "gamma_p": gamma, "segment": k.astype(float), "lookahead_m": delta,
                     "y_int": self.y_int, "chi_v": chi_v}
         else:
+            if self.look_rows.size:
+                ye, gamma, k = self._lookahead(t, obs, ye, gamma, k)
             theta = self.k_theta * np.abs(ye) + self.theta0
             a = np.abs(ye)
             exponent = theta * np.log(np.where(a > 0.0, a, 1.0) / self.delta_m)

@@ -217,6 +217,41 @@ class ObstacleField:
                 self.reach_side = dec.side
         return f
 
+    def reaches_ahead(self, x: float, y: float, chi_v: float, chi_next: float, U: float, t: float,
+                      leg: tuple[float, float, float, float]) -> bool:
+        """Does the next leg lead into an obstacle that the present course does not (the look-ahead switch)?
+
+        ``leg`` = (x_w, y_w, cos gamma, sin gamma) of the next segment, from its first waypoint
+        (m, North-East); ``chi_next``: the course (rad) the guidance would choose on it at the
+        ship's position (x, y); ``chi_v``: the present course. True when, for an obstacle whose
+        centre lies beyond that waypoint along the leg, the velocity along the leg from the waypoint
+        or along ``chi_next`` from the ship, at the speed over ground ``U`` (m/s) and relative to
+        the obstacle's, enters its ConfP within the reach horizon T_H = H / U, while ``chi_v`` does
+        not. Pure: no side or latch state changes. Only with the reach rule (variant "reach", gate
+        on); target ships under the COLREG rules are left to them (a stand-on ship keeps its course).
+        """
+        st = self.settings
+        if st.variant != "reach" or not st.risk_gate:
+            return False
+        horizon_s = self.horizon_m / max(U, 1e-3)
+        xw, yw, c, s = leg
+        ax, ay = U * math.cos(chi_next), U * math.sin(chi_next)
+        dvx, dvy = U * math.cos(chi_v), U * math.sin(chi_v)
+        for i, (dom, _, (cx, cy), (ox, oy)) in enumerate(self.at(t)):
+            o = self.obstacles[i]
+            if o.shape == "ship" and o.is_moving and self.colreg.enabled:
+                continue
+            if (cx - xw) * c + (cy - yw) * s <= 0.0:
+                continue          # not beyond the waypoint: the present leg's business
+            on_leg = time_to_enter(dom, xw, yw, U * c - ox, U * s - oy) <= horizon_s
+            if not (on_leg or _in_bounding_cone(dom, x, y, ax - ox, ay - oy)
+                    and time_to_enter(dom, x, y, ax - ox, ay - oy) <= horizon_s):
+                continue
+            if not (_in_bounding_cone(dom, x, y, dvx - ox, dvy - oy)
+                    and time_to_enter(dom, x, y, dvx - ox, dvy - oy) <= horizon_s):
+                return True
+        return False
+
     def at(self, t: float):
         """[(ConfP, Gaussian coefficients, centre, velocity used by the VO)] of every obstacle at ``t`` (s)."""
         return [self._placed(i, t) if o.is_moving else self._static[i] for i, o in enumerate(self.obstacles)]

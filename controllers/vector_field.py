@@ -78,24 +78,32 @@ class VectorFieldGuidance:
         Subtract the drift angle beta (paper: yes).
     switch_radius_m : float
         Waypoint switching distance before a segment end (m).
+    path_lookahead : bool
+        The look-ahead switch (ours, docs/AVOIDANCE.md "Paths with turns"): within the reach
+        horizon H of a segment's end, switch to the next segment early when the next leg (from
+        its waypoint, or the course the guidance would choose on it) enters within H the ConfP
+        of an obstacle beyond the waypoint and the present course does not. Acts only with
+        obstacles, the reach rule and a next segment (never on single-leg paths).
     avoidance : dict, optional
         Overrides of :class:`AvoidanceSettings` (merged over the scenario's ``[avoidance]``).
     """
 
     def __init__(self, delta_m: float = 8.0, theta_gain_per_m: float = 0.4, theta_offset: float = 1.0,
-                 drift_compensation: bool = True, switch_radius_m: float = 0.0, avoidance: dict | None = None):
+                 drift_compensation: bool = True, switch_radius_m: float = 0.0, path_lookahead: bool = True,
+                 avoidance: dict | None = None):
         if not (math.isfinite(delta_m) and delta_m > 0):
             raise ValueError(f"delta_m must be finite and > 0 m, got {delta_m!r}")
         if not (theta_offset >= 1.0 and theta_gain_per_m >= 0.0):
             raise ValueError("theta_offset must be >= 1 and theta_gain_per_m >= 0 (theta >= 1 keeps USGES)")
         self.params = {"delta_m": delta_m, "theta_gain_per_m": theta_gain_per_m, "theta_offset": theta_offset,
                        "drift_compensation": drift_compensation, "switch_radius_m": switch_radius_m,
-                       "avoidance": dict(avoidance or {})}
+                       "path_lookahead": path_lookahead, "avoidance": dict(avoidance or {})}
         self.delta_m = delta_m
         self.k_theta = theta_gain_per_m
         self.theta0 = theta_offset
         self.drift = drift_compensation
         self.switch_radius_m = switch_radius_m
+        self.path_lookahead = path_lookahead
         self.avoidance_overrides = dict(avoidance or {})
 
     def reset(self, scenario, plant, seed=None) -> None:
@@ -106,8 +114,36 @@ class VectorFieldGuidance:
         self.field = (ObstacleField(scenario.obstacles, settings, plant.hull_length_m, plant.hull_beam_m)
                       if scenario.obstacles and settings.enabled else None)
 
+    def _lookahead_switch(self, t, obs, y_e, gamma_p, k):
+        """(y_e, gamma_p, k) after the look-ahead switch (the ``path_lookahead`` parameter).
+
+        Within H (the reach horizon) of the end of segment k, the next leg is tested by the reach
+        rule (:meth:`ObstacleField.reaches_ahead`): the leg itself from its waypoint, and the
+        course the guidance would choose on it (eq. 11 for segment k + 1 at the ship's position).
+        If either enters, within H, the ConfP of an obstacle beyond the waypoint that the present
+        course does not, the tracker moves to segment k + 1 now: the ship takes up the next leg
+        early and the reach rule acts on it while the turn can still be made, instead of from
+        the switch point on.
+        """
+        path = self.tracker.path
+        if k >= path.n_segments - 1:
+            return y_e, gamma_p, k
+        _, s, _ = path.cross_track(obs.x, obs.y, k)
+        if not path.segment(k)[3] - s < self.field.horizon_m:
+            return y_e, gamma_p, k
+        ye_n, _, gamma_n = path.cross_track(obs.x, obs.y, k + 1)
+        chi_now = vector_field_course(gamma_p, y_e, self.delta_m, self.k_theta * abs(y_e) + self.theta0)
+        chi_next = vector_field_course(gamma_n, ye_n, self.delta_m, self.k_theta * abs(ye_n) + self.theta0)
+        x1, y1, _, _, c1, s1 = path._segments[k + 1]
+        if not self.field.reaches_ahead(obs.x, obs.y, chi_now, chi_next, obs.U, t, (x1, y1, c1, s1)):
+            return y_e, gamma_p, k
+        self.tracker.k = k + 1
+        return ye_n, gamma_n, k + 1
+
     def __call__(self, t, obs):
         y_e, gamma_p, k = self.tracker.update(obs.x, obs.y)
+        if self.path_lookahead and self.field is not None:
+            y_e, gamma_p, k = self._lookahead_switch(t, obs, y_e, gamma_p, k)
         theta = self.k_theta * abs(y_e) + self.theta0
         chi_v = vector_field_course(gamma_p, y_e, self.delta_m, theta)
         beta = obs.beta if self.drift else 0.0

@@ -1,23 +1,29 @@
-"""Obstacles across a leg shortly after a waypoint: the designed wheel-over point.
+"""Obstacles across a leg shortly after a waypoint: the wheel-over point and the look-ahead switch.
 
 The reach rule of the avoidance (docs/AVOIDANCE.md) looks along the desired velocity, which turns
 onto the next leg only when the path tracker switches segments. Switching at the waypoint itself
 (``switch_radius_m = 0``, the factory default) lets an obstacle across the next leg first come
-into view closer than the plant's advance. The per-plant design (controllers/design.py) switches
-one advance A (35 deg turning circle) before the waypoint, a ship's wheel-over point.
+into view closer than the plant's advance. Two rules act on it:
 
-The hard members are three layouts a stress run over unseen layouts found (multi-leg paths, an
-obstacle across a leg 7-43 m after its waypoint: inside the start-clear and open-passage rules of
-the avoidable class): the designed controller with the switch at the waypoint collides on each.
-Multi-leg paths are not yet inside the avoidable class: with the wheel-over point a random
-family of them still collides now and then (docs/AVOIDANCE.md, "Paths with turns", gives the
-measured rates); these cases keep the improvement from regressing.
+* the per-plant design (controllers/design.py) switches one advance A (35 deg turning circle)
+  before the waypoint, a ship's wheel-over point;
+* the look-ahead switch of the vector-field guidance (``path_lookahead``, on by default): within
+  the reach horizon H of a segment's end, the next leg is tested by the reach rule, and an
+  obstacle beyond the waypoint that it would meet within H makes the guidance take up the next
+  leg at once.
+
+``HARD``: three layouts of the first stress run (an obstacle across a leg 7-43 m after its
+waypoint), each colliding with the designed controller switching at the waypoint without the
+look-ahead. ``AFTER_TURN``: the hard members of the class the look-ahead switch was built for, from
+a second stress run (/work/scratch/multileg, seeds 5050): a rectangle across the leg after a
+60-120 deg turn, its ConfP 0.8-2.3 L after the waypoint, on four plants; each collides without the
+look-ahead and passes with it. The measured rates are in docs/AVOIDANCE.md, "Paths with turns".
 """
 import numpy as np
 import pytest
 
 from shipgnc.controllers.design import design, make_designed_controller
-from shipgnc.core.registry import make_plant
+from shipgnc.core.registry import make_controller, make_plant
 from shipgnc.core.scenario import parse_scenario
 from shipgnc.core.simulator import simulate
 
@@ -35,6 +41,24 @@ HARD = [
      [{'shape': 'rectangle',
        'sigma_m': [3.8016, 0.0934], 'center_m': [212.4731, 13.4553],
        'size_m': [6.2491, 2.7909], 'orientation_deg': -119.3527}]),
+]
+
+
+# (plant, controller, speed m/s, duration s, waypoints, obstacles): control period 0.2 s
+AFTER_TURN = [
+    ('paper-tanker', 'designed', 0.5, 836.8, [[0.0, 0.0], [31.948, 0.0], [-12.2006, 99.6513], [-66.4164, 25.9295]],
+     [{'shape': 'rectangle', 'sigma_m': [0.1614, 0.1831], 'center_m': [30.1453, 4.4669], 'size_m': [3.0409, 1.325],
+       'orientation_deg': 212.8608}]),
+    ('nomoto', 'designed', 0.5, 918.7,
+     [[0.0, 0.0], [31.3485, 0.0], [24.551, 85.8803], [109.1035, 69.6044], [121.0833, 19.4143]],
+     [{'shape': 'rectangle', 'sigma_m': [1.246, 0.1114], 'center_m': [30.4599, 84.2992], 'size_m': [7.7137, 2.2259],
+       'orientation_deg': 87.8543}]),
+    ('tanker-model', 'factory', 0.5, 492.7, [[0.0, 0.0], [33.1633, 0.0], [10.4383, -39.8077], [-32.9674, -1.5652]],
+     [{'shape': 'rectangle', 'sigma_m': [3.3, 5.2983], 'center_m': [5.4714, -35.5646], 'size_m': [4.816, 1.0767],
+       'orientation_deg': 217.9522}]),
+    ('kvlcc2', 'factory', 1.179, 537.6, [[0.0, 0.0], [75.9821, 0.0], [42.3681, -149.8342], [155.5498, -196.941]],
+     [{'shape': 'rectangle', 'sigma_m': [1.4119, 0.3838], 'center_m': [53.2152, -156.3225],
+       'size_m': [22.2853, 1.5861], 'orientation_deg': 58.9405}]),
 ]
 
 
@@ -57,8 +81,50 @@ def test_an_obstacle_just_after_a_turn_is_avoided(case):
     plant_name, speed, duration, waypoints, obstacles = case
     sc = _scenario(plant_name, speed, duration, waypoints, obstacles)
     plant = make_plant(plant_name)
-    at_waypoint = simulate(sc, make_designed_controller("vf-smc", sc, plant, switch_radius_m=0.0), plant)
+    at_waypoint = simulate(sc, make_designed_controller("vf-smc", sc, plant, switch_radius_m=0.0,
+                                                        path_lookahead=False), plant)
     assert at_waypoint.collided, "the hard member is no longer hard: pick another layout"
-    res = simulate(sc, make_designed_controller("vf-smc", sc, plant), plant)
+    for params in ({}, {"switch_radius_m": 0.0}, {"path_lookahead": False}):
+        res = simulate(sc, make_designed_controller("vf-smc", sc, plant, **params), plant)
+        assert not res.collided and res.arrived, (params, res.message)
+        assert float(np.min(res.clearance_m)) > 0.0
+
+
+def _controller(kind, sc, plant, **params):
+    if kind == "designed":
+        return make_designed_controller("vf-smc", sc, plant, **params)
+    return make_controller("vf-smc", None, **params)
+
+
+@pytest.mark.parametrize("case", AFTER_TURN, ids=[c[0] for c in AFTER_TURN])
+def test_an_obstacle_right_after_a_sharp_turn_is_avoided_with_the_look_ahead(case):
+    plant_name, kind, speed, duration, waypoints, obstacles = case
+    sc = _scenario(plant_name, speed, duration, waypoints, obstacles, period=0.2)
+    plant = make_plant(plant_name)
+    without = simulate(sc, _controller(kind, sc, plant, path_lookahead=False), plant)
+    assert without.collided, "the hard member is no longer hard: pick another layout"
+    res = simulate(sc, _controller(kind, sc, plant), plant)
     assert not res.collided and res.arrived, res.message
     assert float(np.min(res.clearance_m)) > 0.0
+    # the rule, not chance: the ship left a segment before its switch point
+    seg, switch = res.info["segment"], _controller(kind, sc, plant).guidance.switch_radius_m
+    early = []
+    for j in np.flatnonzero(np.diff(seg)) + 1:
+        k = int(seg[j]) - 1
+        _, s, _ = sc.path.cross_track(float(res.states[j - 1, 0]), float(res.states[j - 1, 1]), k)
+        early.append(s < sc.path.segment(k)[3] - switch - 1.0)
+    assert any(early)
+
+
+def test_the_look_ahead_switch_never_acts_on_a_single_leg_or_without_obstacles():
+    """One segment: the guidance with and without the rule gives the same floats."""
+    sc = _scenario("tanker-model", 0.5, 120.0, [[0.0, 0.0], [60.0, 0.0]],
+                   [{"shape": "circle", "center_m": [25.0, 0.3], "radius_m": 1.5}], period=0.2)
+    plant = make_plant("tanker-model")
+    a = simulate(sc, make_controller("vf-smc", None), plant)
+    b = simulate(sc, make_controller("vf-smc", None, path_lookahead=False), plant)
+    assert np.array_equal(a.states, b.states)
+    free = _scenario("tanker-model", 0.5, 200.0, AFTER_TURN[2][4], [], period=0.2)
+    a = simulate(free, make_controller("vf-smc", None), plant)
+    b = simulate(free, make_controller("vf-smc", None, path_lookahead=False), plant)
+    assert np.array_equal(a.states, b.states)
