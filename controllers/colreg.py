@@ -10,7 +10,15 @@ docs/ENCOUNTERS.md); this module turns it into what the guidance and the MPCs ne
   acts, Rule 17(b): the action that best aids to avoid collision; no risk).
 * ``act``: False while the own ship must keep its course and speed (stand-on, Rule 17(a)(i)),
   until the range falls below the stage-3 range (7 L, Rule 17(a)(ii): the stand-on ship may act
-  when the give-way ship does not), or while the own ship gives way to another target.
+  when the give-way ship does not) or the CPA of a collision course comes closer than the own
+  ship's last moment of independent action (:func:`shipgnc.core.encounters.stand_on_may_act`:
+  twice its 90 deg turn time, Rule 17(b)), or while the own ship gives way to another target.
+  Once a stand-on ship acts for a target it keeps acting until the target is passed (its own
+  manoeuvre opens the DCPA, which must not send it back to standing on).
+
+The 90 deg turn time is the plant's own (:func:`turn_time_s`, from its 35 deg turning circle)
+when the caller passes it (``ColregPolicy(turn_time_s=...)``), else ``turn_time_LU`` own lengths
+over the own speed (the slowest-turning plant of the registry).
 
 The situation of a target is classified whenever a risk of collision exists (the avoidance may
 act before the rules' classification range) and latched once the target is inside that range
@@ -28,12 +36,14 @@ Hooks (small functions the avoidance modules call):
 """
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
 
 from shipgnc.core.encounters import (DEFAULT_THRESHOLDS, GIVE_WAY, GIVE_WAY_SITUATIONS, HEAD_ON, OVERTAKING, SAFE,
                                      SITUATIONS,
-                                     STAND_ON_SITUATIONS, ColregThresholds, bearings_deg, classify, cpa)
+                                     STAND_ON_SITUATIONS, ColregThresholds, bearings_deg, classify, cpa,
+                                     last_moment_s, stand_on_may_act)
 
 #: starboard offset of the path an MPC tracks while it gives way (head-on, crossing), own lengths (ours)
 PATH_OFFSET_L = 3.0
@@ -71,16 +81,23 @@ class ColregPolicy:
         Rule-set thresholds (angles in deg, distances in L).
     enabled : bool
         False: every target is "safe" with the geometric side (the paper's rule-free avoidance).
+    turn_time_s : float, optional
+        The own ship's time to alter course by 90 deg (s), e.g. :func:`turn_time_s` of its plant
+        at the path speed; default ``thresholds.turn_time_LU`` own lengths over the own speed.
     """
 
     def __init__(self, own_length_m: float, thresholds: ColregThresholds = DEFAULT_THRESHOLDS,
-                 enabled: bool = True):
+                 enabled: bool = True, turn_time_s: float | None = None):
         if not (math.isfinite(own_length_m) and own_length_m > 0):
             raise ValueError(f"own_length_m must be finite and > 0, got {own_length_m!r}")
+        if turn_time_s is not None and not (math.isfinite(turn_time_s) and turn_time_s > 0):
+            raise ValueError(f"turn_time_s must be finite and > 0 s, got {turn_time_s!r}")
         self.own_length_m = float(own_length_m)
         self.th = thresholds
         self.enabled = bool(enabled)
+        self.turn_time_s = turn_time_s
         self.latched: dict = {}
+        self.acting: set = set()       # stand-on targets the own ship has begun to act for
 
     def decide(self, key, own_xy, own_course_rad: float, own_speed: float, tgt_xy, tgt_course_rad: float,
                tgt_speed: float, tgt_length_m: float) -> ColregDecision:
@@ -104,10 +121,12 @@ class ColregPolicy:
         L = max(self.own_length_m, float(tgt_length_m))
         ov = (own_speed * math.cos(own_course_rad), own_speed * math.sin(own_course_rad))
         tv = (tgt_speed * math.cos(tgt_course_rad), tgt_speed * math.sin(tgt_course_rad))
-        tcpa, _ = cpa(own_xy, ov, tgt_xy, tv)
+        tcpa, dcpa = cpa(own_xy, ov, tgt_xy, tv)
         rng = math.dist(own_xy, tgt_xy)
         situation = self.latched.get(key)
         passed = float(tcpa) <= 0.0 and rng > self.th.preferred_distance_L * L
+        if passed:
+            self.acting.discard(key)
         if situation == OVERTAKING:   # Rule 13(d): overtaking until past and clear: target abaft the beam
             beta, _, _ = bearings_deg(own_xy, own_course_rad, tgt_xy, tgt_course_rad)
             passed = passed and abs(float(beta)) > self.th.abaft_beam_deg
@@ -121,7 +140,11 @@ class ColregPolicy:
             if situation != SAFE and rng < self.th.classify_range_L * L:
                 self.latched[key] = situation
         duty = any(k != key and s in GIVE_WAY_SITUATIONS for k, s in self.latched.items())
-        return decision_for(situation, rng, L, self.th, duty_elsewhere=duty)
+        if situation in STAND_ON_SITUATIONS and key not in self.acting:
+            last = last_moment_s(self.own_length_m, own_speed, self.th, self.turn_time_s)
+            if bool(stand_on_may_act(rng, float(tcpa), float(dcpa), L, last, self.th)):
+                self.acting.add(key)
+        return decision_for(situation, rng, L, self.th, duty_elsewhere=duty or key in self.acting)
 
 
 def decision_for(situation: str, range_m: float, length_m: float,
@@ -140,7 +163,8 @@ def decision_for(situation: str, range_m: float, length_m: float,
         Thresholds.
     duty_elsewhere : bool
         The own ship gives way to another target: it is manoeuvring anyway, so it does not stand
-        on for this one (Rule 17 does not relieve it of a give-way duty).
+        on for this one (Rule 17 does not relieve it of a give-way duty). :meth:`ColregPolicy.decide`
+        also sets it once the last moment of independent action has come (Rule 17(b)).
     """
     if situation in GIVE_WAY_SITUATIONS and situation != "overtaking":
         return ColregDecision(situation, 1.0, True)
@@ -148,6 +172,39 @@ def decision_for(situation: str, range_m: float, length_m: float,
         may_act = duty_elsewhere or range_m < th.stand_on_action_range_L * length_m
         return ColregDecision(situation, None, may_act)
     return ColregDecision(situation, None, True)
+
+
+#: rudder angle of the turning circle that gives a plant's 90 deg turn time (deg; the design's, ITTC)
+TURN_RUDDER_DEG = 35.0
+_TURN_TIMES: dict[str, float] = {}
+
+
+def turn_time_s(plant, speed_mps: float) -> float:
+    """The plant's time to alter course by 90 deg (s) at ``speed_mps``: ``time_to_90_s`` of its
+    35 deg starboard turning circle (:func:`shipgnc.controllers.manoeuvres.turning_circle`, rudder
+    servo and its rate limit included), cached in-process by the plant's parameters and speed.
+
+    Parameters
+    ----------
+    plant : Plant
+        The own ship's plant.
+    speed_mps : float
+        Approach speed (m/s), > 0.
+    """
+    from shipgnc.controllers.manoeuvres import turning_circle   # a manoeuvre simulation: only when asked
+    from shipgnc.core.result import jsonable
+    if not (math.isfinite(speed_mps) and speed_mps > 0):
+        raise ValueError(f"speed_mps must be finite and > 0, got {speed_mps!r}")
+    key = json.dumps({"type": type(plant).__name__, "plant": jsonable(plant.describe()),
+                      "speed": float(speed_mps)}, sort_keys=True, default=str)
+    if key not in _TURN_TIMES:
+        figures = turning_circle(plant, TURN_RUDDER_DEG, speed_mps=speed_mps).metadata["manoeuvre"]["figures"]
+        t90 = float(figures["time_to_90_s"])
+        if not (math.isfinite(t90) and t90 > 0):
+            raise ValueError(f"turn_time_s: the {TURN_RUDDER_DEG:g} deg turning circle of {plant.name} "
+                             f"never reached 90 deg")
+        _TURN_TIMES[key] = t90
+    return _TURN_TIMES[key]
 
 
 #: numeric code of each situation, for the ``colreg_i`` info series (plots)

@@ -37,12 +37,22 @@ def test_thresholds_are_the_published_angles():
         ColregThresholds(head_on_deg=-1.0)
 
 
-def test_policy_stands_on_until_7L_and_latches():
-    pol = ColregPolicy(L)
+def test_policy_stands_on_until_7L_or_the_last_moment_and_latches():
+    # 90 deg turn in 20 s: the last moment is 25 s before the CPA; TCPA here 52 s, range 14 L
+    pol = ColregPolicy(L, turn_time_s=20.0)
     d = pol.decide(0, (0, 0), 0.0, 0.5, (10 * L, -10 * L), math.pi / 2, 0.5, L)
     assert d.situation == STAND_ON and not d.act
     d = pol.decide(0, (0, 0), 0.0, 0.5, (4 * L, -4 * L), math.pi / 2, 0.5, L)
     assert d.act
+    # a slow-turning ship (the default 9 L/U: last moment 58 s) acts at 14 L on a collision course,
+    # not on a course that passes 1.5 L clear, and keeps acting once its own turn opens the DCPA
+    slow = ColregPolicy(L)
+    assert slow.decide(0, (0, 0), 0.0, 0.5, (10 * L, -10 * L), math.pi / 2, 0.5, L).act
+    assert slow.decide(0, (0, 0), 0.5, 0.5, (10 * L, -10 * L), math.pi / 2, 0.5, L).act
+    clear = ColregPolicy(L).decide(1, (0, 0), 0.0, 0.5, (10 * L, -11.5 * L), math.pi / 2, 0.5, L)
+    assert clear.situation == STAND_ON and not clear.act
+    # far out (TCPA 100 s) it stands on
+    assert not ColregPolicy(L).decide(2, (0, 0), 0.0, 0.5, (18 * L, -18 * L), math.pi / 2, 0.5, L).act
     g = ColregPolicy(L).decide(1, (0, 0), 0.0, 0.5, (10 * L, 10 * L), -math.pi / 2, 0.5, L)
     assert g.situation == GIVE_WAY and g.side == 1.0 and g.act
 
@@ -92,8 +102,8 @@ def test_mpc_reference_offsets_to_starboard_when_giving_way_and_slows_when_stand
     own = Observation(0.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.5, 0.0, 0.0, 10.0)
     ship = {"shape": "ship", "length_m": L, "beam_m": 0.43, "speed_mps": 0.5}
     gw = parse_obstacle({**ship, "center_m": [10 * L, 10 * L], "heading_deg": 270.0}, "gw")
-    so_far = parse_obstacle({**ship, "center_m": [10 * L, -10 * L], "heading_deg": 90.0}, "so")
     so_near = parse_obstacle({**ship, "center_m": [4 * L, -4 * L], "heading_deg": 90.0}, "so")
+    so_far = parse_obstacle({**ship, "center_m": [18 * L, -18 * L], "heading_deg": 90.0}, "so")
     assert colreg_reference(ColregPolicy(L), own, [gw], 0.0) == (pytest.approx(3 * L), 1.0)
     assert colreg_reference(ColregPolicy(L), own, [so_far], 0.0) == (0.0, 1.0)      # stands on
     assert colreg_reference(ColregPolicy(L), own, [so_near], 0.0) == (0.0, 0.5)     # may act: slows
@@ -106,3 +116,47 @@ def test_nmpc_gives_way_to_starboard(name):
     assert not r.collided
     assert e["turn_side"] in ("starboard", "none") and e["passing_side"] == "port"
     assert not e["crossed_ahead"]
+
+
+def test_stand_on_ship_acts_in_time_at_the_hard_end_of_crossings_from_port():
+    """Rule 17 on paper-tanker (90 deg turn 44.6 s, turning radius 4.7 L): a target crossing from
+    port at 75-120 deg, speed ratio 0.9-1.1, on a collision course (DCPA under 0.3 L) to a point
+    20-32 L ahead. At 7 L the CPA is then some 25 s away, less than the 90 deg turn, so the
+    stand-on ship must act on the last moment of independent action (Rule 17(b)): with the 7 L
+    rule alone 9 of these 12 draws collided and the other 3 turned to port (draws at 38-71 deg
+    still collide sometimes: the field acts only inside its reach horizon, docs/ENCOUNTERS.md).
+    It must not manoeuvre (course within 10 deg, speed within 25 %) before the CPA is 58 s away
+    (the last moment of the default 9 L/U turn time: 1.25 x 46 s,
+    Rule 17(a)(i)), and never to port (Rule 17(c))."""
+    import numpy as np
+    from shipgnc.core.encounter_metrics import manoeuvre_start
+    from shipgnc.core.encounters import cpa, last_moment_s
+    from shipgnc.core.scenario import parse_scenario
+    rng = np.random.default_rng(1717)
+    U, failures, drawn = 0.5, [], 0
+    while drawn < 12:
+        Dc, chi_t, ratio = rng.uniform(20, 32) * L, rng.uniform(75, 120), rng.uniform(0.9, 1.1)
+        miss = rng.uniform(-0.3, 0.3) * L
+        Ut, c = ratio * U, math.radians(chi_t)
+        x0 = Dc - Ut * Dc / U * math.cos(c) - miss * math.sin(c)
+        y0 = -Ut * Dc / U * math.sin(c) + miss * math.cos(c)
+        if classify((0, 0), 0.0, U, (x0, y0), c, Ut, L) != STAND_ON:
+            continue
+        drawn += 1
+        tgt = {"shape": "ship", "length_m": L, "beam_m": 0.43, "speed_mps": Ut, "center_m": [x0, y0],
+               "heading_deg": chi_t}
+        sc = parse_scenario({"name": f"so-{drawn}", "duration_s": (Dc + 60) / U * 1.8,
+                             "ship": {"model": "paper-tanker"}, "simulation": {"control_period_s": 0.2},
+                             "initial": {"position_m": [0, 0], "heading_deg": 0, "speed_mps": U},
+                             "path": {"waypoints_m": [[0, 0], [Dc + 60, 0]], "speed_mps": U}, "obstacles": [tgt]})
+        r = simulate(sc, make_controller("vf-smc", sc))
+        chi, sog = r.series("psi") + r.series("beta"), r.series("U")
+        k, side = manoeuvre_start(chi, sog)
+        tx, ty, _ = sc.obstacles[0].pose(r.time)
+        tcpa0, _ = cpa((0.0, 0.0), (U, 0.0), (x0, y0), (Ut * math.cos(c), Ut * math.sin(c)))
+        t_last = float(tcpa0) - last_moment_s(L, U)      # when the last moment comes on the initial courses
+        early = k is not None and r.time[k] < t_last
+        if r.collided or not r.success or early or side < 0:
+            failures.append((drawn, round(Dc / L, 1), round(chi_t), round(ratio, 2), r.message,
+                             None if k is None else round(float(r.time[k]), 1), round(t_last, 1), side))
+    assert not failures, "\n".join(map(str, failures))

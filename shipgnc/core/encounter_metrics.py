@@ -17,7 +17,10 @@ scenario stored in the result's metadata at the result's sample times):
   port-to-port in a head-on encounter); ``crossed_ahead``: the own ship crossed the target's
   track less than ``classify_range_L`` ahead of it;
 * ``violations``: the rule checks of docs/ENCOUNTERS.md (Rule 8/16 distance, 13, 14, 15, 16,
-  17(a), 17(c)).
+  17(a), 17(c)); a stand-on ship's manoeuvre breaks Rule 17(a) unless it comes inside 7 L or,
+  on a collision course, after the last moment of independent action
+  (:func:`shipgnc.core.encounters.stand_on_may_act`, with the default 90 deg turn time
+  ``turn_time_LU`` L / U: the metrics do not simulate the plant).
 
 Rule 17 yields to a give-way duty: a stand-on pair's early manoeuvre is not counted while the own
 ship gives way to another target classified before that manoeuvre.
@@ -30,7 +33,7 @@ import numpy as np
 
 from shipgnc.core.encounters import (DEFAULT_THRESHOLDS, GIVE_WAY, GIVE_WAY_SITUATIONS, HEAD_ON, OVERTAKING,
                                      RULES, SAFE, STAND_ON, STAND_ON_SITUATIONS, ColregThresholds,
-                                     bearings_deg, classify_geometry, cpa)
+                                     bearings_deg, classify_geometry, cpa, last_moment_s, stand_on_may_act)
 from shipgnc.core.obstacles import parse_obstacle
 
 
@@ -92,7 +95,7 @@ def _pair(result, j: int, ship, th: ColregThresholds, k_m, turn_side) -> dict:
         beta, alpha, dchi = bearings_deg((ox[k_c], oy[k_c]), chi_n[k_c], (tx[k_c], ty[k_c]), tcourse[k_c])
         situation = classify_geometry(float(beta), float(alpha), float(dchi), float(U_n[k_c]),
                                       float(tspeed[k_c]), th)
-    tcpa_a, _ = cpa((ox, oy), (U * np.cos(chi), U * np.sin(chi)), (tx, ty), (tvx, tvy))
+    tcpa_a, dcpa_a = cpa((ox, oy), (U * np.cos(chi), U * np.sin(chi)), (tx, ty), (tvx, tvy))
     beta_cpa, _, _ = bearings_deg((ox[k_cpa], oy[k_cpa]), psi[k_cpa], (tx[k_cpa], ty[k_cpa]), tcourse[k_cpa])
     # own position in the target's frame: crossing its track ahead of it
     c, s = np.cos(tcourse), np.sin(tcourse)
@@ -117,6 +120,11 @@ def _pair(result, j: int, ship, th: ColregThresholds, k_m, turn_side) -> dict:
         "passing_side": "port" if float(beta_cpa) < 0.0 else "starboard",
         "crossed_ahead": bool(ahead), "crossed_ahead_at_L": ahead[0] if ahead else None,
         "_k_c": k_c, "_k_m": k_m if maneuvred_before_cpa else None,
+        # Rule 17(a)(ii)/(b): had the stand-on ship's moment to act come at or before its manoeuvre
+        # (on the velocities of those samples, before the manoeuvre shows as a 10 deg change)?
+        "_may_act": bool(maneuvred_before_cpa and np.any(stand_on_may_act(
+            d[:k_m + 1], tcpa_a[:k_m + 1], dcpa_a[:k_m + 1], L,
+            last_moment_s(_own_length(result), U[:k_m + 1], th), th))),
     }
 
 
@@ -159,7 +167,7 @@ def _violations(p: dict, others: list[dict], th: ColregThresholds, collided: boo
     if sit in STAND_ON_SITUATIONS and p["_k_m"] is not None:
         duty = any(o["situation"] in GIVE_WAY_SITUATIONS and o["_k_c"] is not None and o["_k_c"] <= p["_k_m"]
                    for o in others)
-        if not duty and p["range_at_manoeuvre_L"] > th.stand_on_action_range_L:
+        if not duty and not p["_may_act"]:
             out.append("Rule 17(a): manoeuvred before the stand-on ship may act")
         if sit == STAND_ON and not duty and p["turn_side"] == "port":
             out.append("Rule 17(c): altered course to port for a ship on the port side")
@@ -179,7 +187,7 @@ def encounter_report(result, th: ColregThresholds = DEFAULT_THRESHOLDS) -> list[
     for p in pairs:
         p["violations"] = _violations(p, [o for o in pairs if o is not p], th, result.collided)
     for p in pairs:
-        p.pop("_k_c"), p.pop("_k_m")
+        p.pop("_k_c"), p.pop("_k_m"), p.pop("_may_act")
     return pairs
 
 

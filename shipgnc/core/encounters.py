@@ -80,6 +80,17 @@ class ColregThresholds:
         Stage-2 entry (the rules apply; the situation is fixed here): 19 L (OE2023 1900 m).
     stand_on_action_range_L : float
         Stage-3 entry (Rule 17(a)(ii): the stand-on ship may act): 7 L (OE2023 700 m).
+    turn_time_LU : float
+        Time the own ship needs to alter course by 90 deg, in own lengths over own speed (L / U),
+        where the plant's own figure is not known: 9 L/U, ours (the slowest-turning plant of the
+        registry, paper-tanker, reaches 90 deg of a 35 deg turning circle at 0.5 m/s in 44.6 s =
+        8.65 L/U; tanker-model 3.59, kvlcc2 4.35, esso-osaka-mss 3.01, nomoto 7.47).
+    last_moment_margin : float
+        The last moment of independent action (Rule 17(a)(ii)/(b), :func:`stand_on_may_act`) is
+        this many times the 90 deg turn time before the CPA: 1.25, ours (the smallest margin of
+        1, 1.25, 1.5, 2 with which vf-smc on paper-tanker reached its fewest collisions in 40 drawn
+        crossing stand-on encounters; a larger margin only made overtaken encounters worse, see
+        docs/ENCOUNTERS.md).
     risk_horizon_L : float
         A target is a risk only if its CPA lies within this many lengths of run of the own
         ship (TCPA * own speed); 40 L, ours (about the Imazu starting range at our scale).
@@ -97,6 +108,8 @@ class ColregThresholds:
     classify_range_L: float = 19.0
     stand_on_action_range_L: float = 7.0
     risk_horizon_L: float = 40.0
+    turn_time_LU: float = 9.0
+    last_moment_margin: float = 1.25
 
     def __post_init__(self) -> None:
         for key, value in asdict(self).items():
@@ -188,6 +201,54 @@ def is_risk(range_m: float, tcpa_s: float, dcpa_m: float, own_speed: float, leng
     del range_m
     horizon_s = th.risk_horizon_L * length_m / max(own_speed, 1e-6)
     return bool(0.0 < tcpa_s <= horizon_s and dcpa_m < th.preferred_distance_L * length_m)
+
+
+def last_moment_s(own_length_m: float, own_speed: float, th: ColregThresholds = DEFAULT_THRESHOLDS,
+                  turn_time_s: float | None = None) -> float:
+    """TCPA (s) below which a stand-on ship acts on its own: margin x its 90 deg turn time.
+
+    Parameters
+    ----------
+    own_length_m : float
+        Own hull length (m).
+    own_speed : float or array
+        Own speed over ground (m/s).
+    th : ColregThresholds
+        ``last_moment_margin`` and, without ``turn_time_s``, ``turn_time_LU``.
+    turn_time_s : float, optional
+        The own ship's time to alter course by 90 deg (s), e.g. from its turning circle
+        (:func:`shipgnc.controllers.colreg.turn_time_s`); default ``turn_time_LU`` L / U.
+    """
+    if turn_time_s is None:
+        return th.last_moment_margin * th.turn_time_LU * own_length_m / np.maximum(own_speed, 1e-6)
+    return th.last_moment_margin * float(turn_time_s)
+
+
+def stand_on_may_act(range_m: float, tcpa_s: float, dcpa_m: float, length_m: float, last_moment: float,
+                     th: ColregThresholds = DEFAULT_THRESHOLDS) -> bool:
+    """Rule 17(a)(ii)/(b): may a stand-on ship manoeuvre now?
+
+    Yes inside the stage-3 range (``stand_on_action_range_L`` L, OE2023) or, whatever the range,
+    once the CPA of a collision course (DCPA below ``min_distance_L`` L) is less than
+    ``last_moment`` seconds away: the last moment at which the own ship's own manoeuvre still
+    avoids the collision (Rule 17(b): "when ... collision cannot be avoided by the action of the
+    give-way vessel alone, she shall take such action as will best aid to avoid collision").
+    Otherwise it keeps its course and speed (Rule 17(a)(i)). Vectorised over samples.
+
+    Parameters
+    ----------
+    range_m, tcpa_s, dcpa_m : float or array
+        Range, constant-velocity TCPA and DCPA now (m, s, m).
+    length_m : float
+        L (m) of the distance thresholds.
+    last_moment : float or array
+        :func:`last_moment_s` of the own ship (s).
+    th : ColregThresholds
+        Thresholds.
+    """
+    range_m, tcpa_s, dcpa_m = np.asarray(range_m), np.asarray(tcpa_s), np.asarray(dcpa_m)
+    return ((range_m < th.stand_on_action_range_L * length_m)
+            | ((tcpa_s > 0.0) & (tcpa_s <= last_moment) & (dcpa_m < th.min_distance_L * length_m)))
 
 
 def classify(own_xy, own_course_rad: float, own_speed: float, tgt_xy, tgt_course_rad: float, tgt_speed: float,
