@@ -12,7 +12,9 @@ docs/ENCOUNTERS.md); this module turns it into what the guidance and the MPCs ne
   until the range falls below the stage-3 range (7 L, Rule 17(a)(ii): the stand-on ship may act
   when the give-way ship does not) or the CPA of a collision course comes closer than the own
   ship's last moment of independent action (:func:`shipgnc.core.encounters.stand_on_may_act`:
-  twice its 90 deg turn time, Rule 17(b)), or while the own ship gives way to another target.
+  ``last_moment_margin`` = 1.25 times its 90 deg turn time, Rule 17(b); crossing stand-on only:
+  an overtaken ship keeps the 7 L range, with which it collided less), or while the own ship
+  gives way to another target.
   Once a stand-on ship acts for a target it keeps acting until the target is passed (its own
   manoeuvre opens the DCPA, which must not send it back to standing on).
 
@@ -42,7 +44,7 @@ from dataclasses import dataclass
 
 from shipgnc.core.encounters import (DEFAULT_THRESHOLDS, GIVE_WAY, GIVE_WAY_SITUATIONS, HEAD_ON, OVERTAKING, SAFE,
                                      SITUATIONS,
-                                     STAND_ON_SITUATIONS, ColregThresholds, bearings_deg, classify, cpa,
+                                     STAND_ON, STAND_ON_SITUATIONS, ColregThresholds, bearings_deg, classify, cpa,
                                      last_moment_s, stand_on_may_act)
 
 #: starboard offset of the path an MPC tracks while it gives way (head-on, crossing), own lengths (ours)
@@ -140,7 +142,8 @@ class ColregPolicy:
             if situation != SAFE and rng < self.th.classify_range_L * L:
                 self.latched[key] = situation
         duty = any(k != key and s in GIVE_WAY_SITUATIONS for k, s in self.latched.items())
-        if situation in STAND_ON_SITUATIONS and key not in self.acting:
+        # the last moment on the crossing only: when overtaken it measured worse (docs/ENCOUNTERS.md)
+        if situation == STAND_ON and key not in self.acting:
             last = last_moment_s(self.own_length_m, own_speed, self.th, self.turn_time_s)
             if bool(stand_on_may_act(rng, float(tcpa), float(dcpa), L, last, self.th)):
                 self.acting.add(key)

@@ -160,3 +160,20 @@ def test_stand_on_ship_acts_in_time_at_the_hard_end_of_crossings_from_port():
             failures.append((drawn, round(Dc / L, 1), round(chi_t), round(ratio, 2), r.message,
                              None if k is None else round(float(r.time[k]), 1), round(t_last, 1), side))
     assert not failures, "\n".join(map(str, failures))
+
+
+def test_the_default_turn_time_covers_every_registered_plant():
+    """turn_time_LU (the 90 deg turn time used where a plant's own is not passed, which is every
+    SMC stack) must be no shorter than any built-in plant's own at its design speed: a
+    slower-turning plant added to the registry would otherwise act later than it can afford."""
+    from shipgnc.controllers.colreg import turn_time_s
+    from shipgnc.controllers.design import design_speed
+    from shipgnc.core.registry import make_plant, plant_names
+    th = ColregThresholds()
+    for name in plant_names():
+        plant = make_plant(name)
+        if not type(plant).__module__.startswith("shipgnc."):   # a plugin's (tests/plugin_pkg), not a built-in
+            continue
+        U = design_speed(plant)
+        t90 = turn_time_s(plant, U)
+        assert 0.5 < t90 * U / plant.hull_length_m <= th.turn_time_LU, (name, t90 * U / plant.hull_length_m)

@@ -18,7 +18,7 @@ scenario stored in the result's metadata at the result's sample times):
   track less than ``classify_range_L`` ahead of it;
 * ``violations``: the rule checks of docs/ENCOUNTERS.md (Rule 8/16 distance, 13, 14, 15, 16,
   17(a), 17(c)); a stand-on ship's manoeuvre breaks Rule 17(a) unless it comes inside 7 L or,
-  on a collision course, after the last moment of independent action
+  in a crossing on a collision course, after the last moment of independent action
   (:func:`shipgnc.core.encounters.stand_on_may_act`, with the default 90 deg turn time
   ``turn_time_LU`` L / U: the metrics do not simulate the plant).
 
@@ -167,7 +167,9 @@ def _violations(p: dict, others: list[dict], th: ColregThresholds, collided: boo
     if sit in STAND_ON_SITUATIONS and p["_k_m"] is not None:
         duty = any(o["situation"] in GIVE_WAY_SITUATIONS and o["_k_c"] is not None and o["_k_c"] <= p["_k_m"]
                    for o in others)
-        if not duty and not p["_may_act"]:
+        # the last moment of independent action counts for a crossing; an overtaken ship, 7 L
+        may_act = p["_may_act"] if sit == STAND_ON else p["range_at_manoeuvre_L"] <= th.stand_on_action_range_L
+        if not duty and not may_act:
             out.append("Rule 17(a): manoeuvred before the stand-on ship may act")
         if sit == STAND_ON and not duty and p["turn_side"] == "port":
             out.append("Rule 17(c): altered course to port for a ship on the port side")
