@@ -12,7 +12,7 @@ docs/ENCOUNTERS.md); this module turns it into what the guidance and the MPCs ne
   until the range falls below the stage-3 range (7 L, Rule 17(a)(ii): the stand-on ship may act
   when the give-way ship does not) or the CPA of a collision course comes closer than the own
   ship's last moment of independent action (:func:`shipgnc.core.encounters.stand_on_may_act`:
-  ``last_moment_margin`` = 1.25 times its 90 deg turn time, Rule 17(b); crossing stand-on only:
+  ``last_moment_margin`` = 1 times its 90 deg turn time, Rule 17(b); crossing stand-on only:
   an overtaken ship keeps the 7 L range, with which it collided less), or while the own ship
   gives way to another target.
   Once a stand-on ship acts for a target it keeps acting until the target is passed (its own

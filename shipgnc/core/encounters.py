@@ -87,9 +87,8 @@ class ColregThresholds:
         8.65 L/U; tanker-model 3.59, kvlcc2 4.35, esso-osaka-mss 3.01, nomoto 7.47).
     last_moment_margin : float
         The last moment of independent action (Rule 17(a)(ii)/(b), :func:`stand_on_may_act`) is
-        this many times the 90 deg turn time before the CPA: 1.25, ours (the smallest margin of
-        1, 1.25, 1.5, 2 with which vf-smc on paper-tanker reached its fewest collisions in 40 drawn
-        crossing stand-on encounters; a larger margin only made overtaken encounters worse, see
+        this many times the 90 deg turn time before the CPA: 1, ours (1.25 cut the drawn crossing
+        collisions a little further, 28 instead of 33 of 360, but made Imazu case 4 collide;
         docs/ENCOUNTERS.md).
     risk_horizon_L : float
         A target is a risk only if its CPA lies within this many lengths of run of the own
@@ -109,7 +108,7 @@ class ColregThresholds:
     stand_on_action_range_L: float = 7.0
     risk_horizon_L: float = 40.0
     turn_time_LU: float = 9.0
-    last_moment_margin: float = 1.25
+    last_moment_margin: float = 1.0
 
     def __post_init__(self) -> None:
         for key, value in asdict(self).items():
