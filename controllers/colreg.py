@@ -47,6 +47,10 @@ from shipgnc.core.encounters import (DEFAULT_THRESHOLDS, GIVE_WAY, GIVE_WAY_SITU
                                      STAND_ON, STAND_ON_SITUATIONS, ColregThresholds, bearings_deg, classify, cpa,
                                      last_moment_s, stand_on_may_act)
 
+#: an overtaken target whose course differs from the own by more than this (deg) is passed on the
+#: side it drifts away from (ours; Rule 13 leaves the side to the overtaking ship); below it the
+#: own course's own swing would pick the side, and the geometric side stays
+OVERTAKE_DRIFT_DEG = 10.0
 #: starboard offset of the path an MPC tracks while it gives way (head-on, crossing), own lengths (ours)
 PATH_OFFSET_L = 3.0
 #: speed reference ratio of an MPC whose stand-on target is close enough to act on (ours)
@@ -147,6 +151,13 @@ class ColregPolicy:
             last = last_moment_s(self.own_length_m, own_speed, self.th, self.turn_time_s)
             if bool(stand_on_may_act(rng, float(tcpa), float(dcpa), L, last, self.th)):
                 self.acting.add(key)
+        if situation == OVERTAKING:
+            # Rule 13 lets the overtaking ship pass either side: pass on the side the target drifts
+            # away from (astern of its motion across the own course), not the geometric side,
+            # which turned into a target drifting towards it (docs/ENCOUNTERS.md)
+            drift = math.remainder(tgt_course_rad - own_course_rad, math.tau)   # + : drifting to starboard
+            if abs(drift) > math.radians(OVERTAKE_DRIFT_DEG):
+                return ColregDecision(situation, -1.0 if drift > 0.0 else 1.0, True)
         return decision_for(situation, rng, L, self.th, duty_elsewhere=duty or key in self.acting)
 
 

@@ -182,3 +182,16 @@ def test_the_default_turn_time_covers_every_registered_plant():
         U = design_speed(plant)
         t90 = turn_time_s(plant, U)
         assert 0.5 < t90 * U / plant.hull_length_m <= th.turn_time_LU, (name, t90 * U / plant.hull_length_m)
+
+
+def test_an_overtaking_ship_passes_on_the_side_the_target_drifts_away_from():
+    """Rule 13 leaves the side to the overtaking ship. A target ahead whose course differs from
+    the own by more than OVERTAKE_DRIFT_DEG is passed astern of its drift (side -1, port, when it
+    drifts to starboard); with nearly equal courses the geometric side stays (side None)."""
+    from shipgnc.controllers.colreg import OVERTAKE_DRIFT_DEG
+    # (target course, its east offset 10 L ahead: on a collision course (DCPA < 2 L), expected side)
+    for course_deg, east_L, side in ((25.0, -2.5, -1.0), (-25.0, 2.5, 1.0), (OVERTAKE_DRIFT_DEG / 2, 0.3, None),
+                                     (0.0, 0.3, None)):
+        pol = ColregPolicy(L)
+        d = pol.decide(0, (0, 0), 0.0, 0.5, (10 * L, east_L * L), math.radians(course_deg), 0.25, L)
+        assert d.situation == OVERTAKING and d.side == side and d.act, (course_deg, d)
