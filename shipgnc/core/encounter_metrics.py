@@ -105,6 +105,15 @@ def _pair(result, j: int, ship, th: ColregThresholds, k_m, turn_side) -> dict:
     ahead = [float(along[k]) / L for k in flips if 0.0 < along[k] <= th.classify_range_L * L]
     clear = result.clearance_m[:, j] if result.clearance_m.shape[1] > j else np.full(len(t), np.nan)
     maneuvred_before_cpa = k_m is not None and k_m <= k_cpa
+    # Rule 17(a)(ii)/(b), for a stand-on ship that manoeuvred: had its moment to act come by then?
+    # Inside 7 L; in a crossing also once the last moment of independent action had come (on the
+    # velocities of the samples up to the manoeuvre, before it shows as a 10 deg change)
+    may_act = None
+    if maneuvred_before_cpa and situation == STAND_ON:
+        may_act = bool(np.any(stand_on_may_act(d[:k_m + 1], tcpa_a[:k_m + 1], dcpa_a[:k_m + 1], L,
+                                               last_moment_s(_own_length(result), U[:k_m + 1], th), th)))
+    elif maneuvred_before_cpa and situation in STAND_ON_SITUATIONS:
+        may_act = float(d[k_m] / L) <= th.stand_on_action_range_L
     return {
         "target": j, "situation": situation, "rule": RULES[situation],
         "classified_at_s": None if k_c is None else float(t[k_c]),
@@ -119,12 +128,7 @@ def _pair(result, j: int, ship, th: ColregThresholds, k_m, turn_side) -> dict:
                       else "none"),
         "passing_side": "port" if float(beta_cpa) < 0.0 else "starboard",
         "crossed_ahead": bool(ahead), "crossed_ahead_at_L": ahead[0] if ahead else None,
-        "_k_c": k_c, "_k_m": k_m if maneuvred_before_cpa else None,
-        # Rule 17(a)(ii)/(b): had the stand-on ship's moment to act come at or before its manoeuvre
-        # (on the velocities of those samples, before the manoeuvre shows as a 10 deg change)?
-        "_may_act": bool(maneuvred_before_cpa and np.any(stand_on_may_act(
-            d[:k_m + 1], tcpa_a[:k_m + 1], dcpa_a[:k_m + 1], L,
-            last_moment_s(_own_length(result), U[:k_m + 1], th), th))),
+        "_k_c": k_c, "_k_m": k_m if maneuvred_before_cpa else None, "_may_act": may_act,
     }
 
 
@@ -167,9 +171,7 @@ def _violations(p: dict, others: list[dict], th: ColregThresholds, collided: boo
     if sit in STAND_ON_SITUATIONS and p["_k_m"] is not None:
         duty = any(o["situation"] in GIVE_WAY_SITUATIONS and o["_k_c"] is not None and o["_k_c"] <= p["_k_m"]
                    for o in others)
-        # the last moment of independent action counts for a crossing; an overtaken ship, 7 L
-        may_act = p["_may_act"] if sit == STAND_ON else p["range_at_manoeuvre_L"] <= th.stand_on_action_range_L
-        if not duty and not may_act:
+        if not duty and not p["_may_act"]:
             out.append("Rule 17(a): manoeuvred before the stand-on ship may act")
         if sit == STAND_ON and not duty and p["turn_side"] == "port":
             out.append("Rule 17(c): altered course to port for a ship on the port side")
