@@ -37,6 +37,12 @@ MANIFEST = "manifest.json"
 MANIFEST_FORMAT = 1
 
 
+def _foreign_format(manifest: dict) -> bool:
+    """True when ``manifest`` (a JSON object) is of another layout than :data:`MANIFEST_FORMAT`."""
+    fmt = manifest.get("format", 1)
+    return isinstance(fmt, bool) or fmt != MANIFEST_FORMAT
+
+
 class StoreError(ValueError):
     """A campaign directory that cannot be used as asked (in use, another spec, not empty)."""
 
@@ -167,7 +173,7 @@ class ResultStore:
             if not isinstance(old, dict):
                 raise StoreError(f"--out: {manifest} is not a campaign manifest (a JSON object); "
                                  "choose another directory")
-            if old.get("format", 1) != MANIFEST_FORMAT or isinstance(old.get("format"), bool):
+            if _foreign_format(old):
                 raise StoreError(f"--out: {manifest}: format {short_repr(old.get('format'))} is not a manifest "
                                  f"format this shipgnc reads ({MANIFEST_FORMAT}); choose another directory")
             if not self.resume:
@@ -293,10 +299,9 @@ def read_manifest(directory) -> dict | None:
         raise StoreError(f"{path}: not a campaign manifest (invalid JSON: {exc.msg} at line {exc.lineno})") from None
     if not isinstance(data, dict):
         raise StoreError(f"{path}: not a campaign manifest (a JSON object), got a JSON {type(data).__name__}")
-    fmt = data.get("format", 1)
-    if isinstance(fmt, bool) or fmt != MANIFEST_FORMAT:
-        raise StoreError(f"{path}: format: {short_repr(fmt)} is not a manifest format this shipgnc reads "
-                         f"({MANIFEST_FORMAT})")
+    if _foreign_format(data):
+        raise StoreError(f"{path}: format: {short_repr(data.get('format', 1))} is not a manifest format this "
+                         f"shipgnc reads ({MANIFEST_FORMAT})")
     spec = data.get("spec")
     if not isinstance(spec, str):
         raise StoreError(f"{path}: spec: expected the campaign's spec text, got {short_repr(spec)}")
