@@ -77,10 +77,15 @@ def outcomes(frame) -> dict[str, np.ndarray]:
 PHYSICAL_LIMIT = 1e9
 
 
+def _physical(values) -> np.ndarray:
+    """Which values lie in [-PHYSICAL_LIMIT, PHYSICAL_LIMIT] (False for NaN and +-inf)."""
+    return np.abs(np.asarray(values, dtype=float)) <= PHYSICAL_LIMIT
+
+
 def _in_range(values) -> np.ndarray:
     """The values in [-PHYSICAL_LIMIT, PHYSICAL_LIMIT] (NaN, +-inf and unphysical ones left out)."""
     v = np.asarray(values, dtype=float)
-    return v[np.abs(v) <= PHYSICAL_LIMIT]
+    return v[_physical(v)]
 
 
 def out_of_range(frame, columns: Sequence[str] | None = None) -> dict[str, int]:
@@ -90,7 +95,7 @@ def out_of_range(frame, columns: Sequence[str] | None = None) -> dict[str, int]:
     for col in columns if columns is not None else [c for c, _ in DISTRIBUTIONS]:
         if col in frame:
             v = np.asarray(frame[col], dtype=float)
-            k = int(np.count_nonzero(~np.isnan(v) & ~(np.abs(v) <= PHYSICAL_LIMIT)))
+            k = int(np.count_nonzero(~np.isnan(v) & ~_physical(v)))
             if k:
                 out[col] = k
     return out
@@ -118,7 +123,7 @@ def summarize_campaign(frame, by: Sequence[str] = ()):
         row.update({"runs": n, "failed": int(oc["failed"].sum()),
                     "success_rate": s / n if n else math.nan, "success_lo": s_lo, "success_hi": s_hi,
                     "collision_rate": c / n if n else math.nan, "collision_lo": c_lo, "collision_hi": c_hi,
-                    "converged_rate": float((np.abs(conv) <= PHYSICAL_LIMIT).mean()) if n else math.nan,
+                    "converged_rate": float(_physical(conv).mean()) if n else math.nan,
                     "mean_convergence_time_s": float(_in_range(conv).mean()) if _in_range(conv).size else math.nan,
                     "max_abs_cross_track_m": float(np.max(_in_range(g["max_abs_cross_track_m"])))
                     if "max_abs_cross_track_m" in g and _in_range(g["max_abs_cross_track_m"]).size else math.nan,
