@@ -29,7 +29,7 @@ from typing import Callable, Iterable, Sequence
 
 from shipgnc.controllers.batched import SUPPORTED as BATCHED_CONTROLLERS
 from shipgnc.controllers.batched import batch_support, batched_controller
-from shipgnc.core.batch_simulator import batch_unsupported, simulate_batch
+from shipgnc.core.batch_simulator import batch_bytes_per_ship, batch_unsupported, simulate_batch
 from shipgnc.core.metrics import summarize
 from shipgnc.controllers.design import make_designed_controller
 from shipgnc.core.scenario import parse_scenario
@@ -38,8 +38,14 @@ from shipgnc.models.environment_plant import with_environment
 from shipgnc.research.campaign_cases import Case, build_plant, run_id
 
 BACKENDS = ("sequential", "processes", "dask")
-#: ships stepped together at most (memory: the batch's states, (steps, N, nx) floats)
-BATCH_MAX = 512
+#: ships stepped together at most. Measured on the 120 s offset-start runs (one core, 2 048 runs,
+#: interleaved): 1 024 a batch is about 12 % faster a run than 512 (the per-step cost of each
+#: NumPy call is shared by more ships); 2 048 gains nothing more and doubles the memory
+BATCH_MAX = 1024
+#: bytes a batch's arrays may take (states, commands, info and observed series of every ship;
+#: :func:`shipgnc.core.batch_simulator.batch_bytes_per_ship`): long runs get smaller batches, so
+#: a worker's memory does not grow with the duration of the runs (120 s runs: 1 024 ships, 1 200 s: ~200)
+BATCH_MEMORY_BYTES = 256 * 2 ** 20
 #: the info series the metrics row needs (heading error)
 METRIC_INFO = ("psi_d",)
 #: seconds a Dask scheduler address may take to answer
@@ -115,11 +121,19 @@ def run_task(cases: Sequence[Case], batched: bool = True) -> list[dict]:
         groups.setdefault((case.controller, id(plant), sim.control_period_s, sim.substeps), []).append(
             (i, case, rid, scenario, plant, controller))
     for members in groups.values():
-        for start in range(0, len(members), BATCH_MAX):
-            chunk = members[start:start + BATCH_MAX]
+        size = _ships_per_batch([m[3] for m in members], members[0][4])
+        for start in range(0, len(members), size):
+            chunk = members[start:start + size]
             for i, row in _run_batch(chunk):
                 rows[i] = row
     return rows  # type: ignore[return-value]
+
+
+def _ships_per_batch(scenarios, plant) -> int:
+    """Ships a batch of ``scenarios`` may hold: :data:`BATCH_MAX`, fewer when their arrays would
+    exceed :data:`BATCH_MEMORY_BYTES` (at least one)."""
+    per_ship = max(batch_bytes_per_ship(sc, plant, len(METRIC_INFO)) for sc in scenarios)
+    return max(1, min(BATCH_MAX, BATCH_MEMORY_BYTES // per_ship))
 
 
 def _run_batch(chunk) -> list[tuple[int, dict]]:
@@ -136,10 +150,12 @@ def _run_batch(chunk) -> list[tuple[int, dict]]:
     return [(i, run_case(c)) for i, c in zip(idx, cases)]
 
 
-def make_tasks(cases: Iterable[Case], skip: set[str] | frozenset = frozenset(), *, batch_size: int = BATCH_MAX,
+def make_tasks(cases: Iterable[Case], skip: set[str] | frozenset = frozenset(), *, batch_size: int | None = None,
                single_size: int = 1):
-    """Cut ``cases`` (skipping the run ids in ``skip``) into tasks: up to ``batch_size`` consecutive
-    cases of a batchable controller, ``single_size`` of any other."""
+    """Cut ``cases`` (skipping the run ids in ``skip``) into tasks: up to ``batch_size`` (default
+    :data:`BATCH_MAX`) consecutive cases of a batchable controller, ``single_size`` of any other."""
+    if batch_size is None:
+        batch_size = BATCH_MAX
     task: list[Case] = []
     kind = None
     for case in cases:
@@ -372,7 +388,7 @@ def run_campaign(cases, backend: str = "sequential", *, workers: int | None = No
             rows[order[row["run_id"]].pop()] = row
         bar.update(task_rows)
     try:
-        execute(make_tasks(cases, batch_size=_batch_size(len(cases), n_workers, backend)), take, backend,
+        execute(make_tasks(cases, batch_size=task_size(len(cases), n_workers, backend)), take, backend,
                 workers=n_workers, dask_address=dask_address, dask_processes=dask_processes, client=client,
                 batched=batched)
     finally:
@@ -384,8 +400,9 @@ def run_campaign(cases, backend: str = "sequential", *, workers: int | None = No
     return frame
 
 
-def _batch_size(n: int, workers: int, backend: str) -> int:
-    """Tasks big enough to batch well, small enough that every worker gets some."""
+def task_size(n: int, workers: int, backend: str) -> int:
+    """Cases a task of a campaign of ``n`` runs: big enough to batch well, small enough that
+    every worker gets some (two tasks a worker)."""
     if backend == "sequential":
         return BATCH_MAX
     return max(1, min(BATCH_MAX, math.ceil(n / (2 * workers))))

@@ -28,8 +28,7 @@ from shipgnc.research.campaign_cases import (MAX_RUNS, CampaignSpec, Case, build
                                              iter_seeds, load_spec, make_case, monte_carlo_cases, run_id,
                                              scenario_mapping, set_path, spawn_seeds, sweep_cases, validate_cases)
 from shipgnc.research.campaign_runner import (BACKENDS, BATCH_MAX, ProgressBar, close_dask, execute, make_tasks,
-                                              open_dask, run_campaign,
-                                              run_case, run_task)
+                                              open_dask, run_campaign, run_case, run_task, task_size)
 from shipgnc.research.campaign_store import ResultStore, StoreError, read_results
 from shipgnc.research.campaign_summary import distribution_table, outcomes, summarize_campaign, wilson_interval
 
@@ -102,8 +101,7 @@ def run_to_directory(cases, out, spec_text: str, *, backend: str = "sequential",
                 if len(buffer) >= chunk_rows or time.monotonic() - state["flushed"] >= flush_s:
                     flush()
             remaining = len(ids) - len(done)
-            size = (BATCH_MAX if backend == "sequential"
-                    else max(1, min(BATCH_MAX, -(-remaining // (2 * int(workers))))))
+            size = task_size(remaining, int(workers), backend)
             try:
                 execute(make_tasks(cases, skip=done, batch_size=size), take, backend, workers=int(workers),
                         dask_address=dask_address, dask_processes=dask_processes, client=client, batched=batched)

@@ -208,3 +208,34 @@ def test_campaign_task_batches_and_falls_back_with_the_same_rows():
     assert [r["run_id"] for r in batched] == [r["run_id"] for r in single]
     for a, b in zip(single, batched):
         assert_same_row(a, b)
+
+
+def test_batches_shrink_with_the_memory_bound_and_rows_stay_the_same(monkeypatch):
+    """The memory bound cuts a task into smaller batches, sized by the longest run of the group,
+    and the rows equal those of one batch of five."""
+    import shipgnc.research.campaign_runner as runner
+    from shipgnc.core.batch_simulator import batch_bytes_per_ship
+    scs = [scenario(f"m{i}", heading_deg=-10.0 + 5.0 * i, y0=-3.0 + i, duration_s=20.0) for i in range(4)]
+    scs.append(scenario("long", heading_deg=12.0, duration_s=80.0))
+    cases = [make_case(sc.to_dict(), "vf-smc", {}, seed=i) for i, sc in enumerate(scs)]
+    whole = run_task(cases)
+    plant = make_plant("tanker-model")
+    per_ship = batch_bytes_per_ship(scs[0], plant, len(runner.METRIC_INFO))
+    assert batch_bytes_per_ship(scs[-1], plant, len(runner.METRIC_INFO)) > 3 * per_ship   # 4x the steps
+    sizes = []
+    real = runner._run_batch
+
+    def spy(chunk):
+        sizes.append(len(chunk))
+        return real(chunk)
+    monkeypatch.setattr(runner, "BATCH_MEMORY_BYTES", 2 * per_ship)
+    monkeypatch.setattr(runner, "_run_batch", spy)
+    cut = run_task(cases)
+    assert sizes == [1, 1, 1, 1, 1]   # the long run in the group bounds every batch of the group
+    monkeypatch.setattr(runner, "BATCH_MEMORY_BYTES", 8 * per_ship)
+    sizes.clear()
+    cut2 = run_task(cases)
+    assert sizes == [2, 2, 1]   # 8 short ships' bytes hold two ships of the 4x longer run
+    for rows in (cut, cut2):
+        for a, b in zip(whole, rows):
+            assert_same_row(a, b)

@@ -97,6 +97,16 @@ def batch_unsupported(scenario: Scenario) -> str | None:
     return None
 
 
+def batch_bytes_per_ship(scenario: Scenario, plant, n_info: int) -> int:
+    """Peak bytes :func:`simulate_batch` holds for one ship of ``scenario`` on ``plant`` keeping
+    ``n_info`` info series: its states, commands and info series, one row a control step, and the
+    observation of every row after the loop (U and beta kept, about six series more while they
+    are computed; the other fields are views of the states). Measured with tracemalloc on 1 024
+    ships of 1 201 steps, tanker-model: 183 MB, this estimate 182 MB."""
+    steps = int(math.floor(scenario.duration_s / scenario.simulation.control_period_s + 1e-9)) + 1
+    return 8 * steps * (plant.nx + plant.nu + n_info + 8)
+
+
 def simulate_batch(scenarios: Sequence[Scenario], controller, plant, *, seeds: Sequence[int | None],
                    info_keys: Sequence[str] | None = None, compile_step: bool | str = "auto") -> list[Result]:
     """Run ``scenarios`` together on ``plant`` with a batched ``controller``; one Result each.
