@@ -133,7 +133,8 @@ def heading_lag_s(result, max_lag_s: float = 60.0) -> float:
         # cos x and cos 2x over x = psi[i + m] - psi_d[i] are cross-correlations (FFT, every
         # shift at once). The exact mean is then evaluated only for shifts whose bound beats the
         # best so far: the same result as trying every shift, in O(n log n).
-        import scipy.fft
+        # numpy.fft (pocketfft, like scipy.fft): scipy.fft's first import takes about 0.45 s,
+        # paid by every new campaign worker; numpy.fft is also a little faster here (53 vs 62 us)
         size = _transform_length(n + max_shift)   # no circular wrap for shifts <= max_shift
         # rows exp(i psi), exp(2i psi), exp(i psi_d), exp(2i psi_d): cos/sin once, then squared
         # (a complex exp costs 3x as much; the bound's rounding stays far inside its 1e-9 slack)
@@ -142,8 +143,8 @@ def heading_lag_s(result, max_lag_s: float = 60.0) -> float:
         phases[0::2].real = np.cos(angles)
         phases[0::2].imag = np.sin(angles)
         phases[1::2] = phases[0::2] * phases[0::2]
-        spectra = scipy.fft.fft(phases, size)
-        corr = scipy.fft.ifft(spectra[:2] * np.conj(spectra[2:])).real
+        spectra = np.fft.fft(phases, size)
+        corr = np.fft.ifft(spectra[:2] * np.conj(spectra[2:])).real
         count = n - np.arange(max_shift + 1)
         cos1, cos2 = corr[0, :max_shift + 1] / count, corr[1, :max_shift + 1] / count
         bound = (2.0 - 2.0 * cos1) + (6.0 - 8.0 * cos1 + 2.0 * cos2) / 12.0
