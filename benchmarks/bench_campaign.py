@@ -119,8 +119,9 @@ def main(quick: bool = False) -> str:
     import pandas as pd
 
     from shipgnc.research.campaign_store import rows_frame
-    from shipgnc.research.campaigns import run_campaign, run_case, run_task
-    n_seq, n_batch, n_pool = (8, 256, 1024) if quick else (40, 512, 8192)
+    from shipgnc.research.campaigns import BATCH_MAX, run_campaign, run_case, run_task
+    # the batch a campaign steps (BATCH_MAX ships; the pool's 8 192 runs are 8 tasks of that size)
+    n_seq, n_batch, n_pool = (8, 256, 1024) if quick else (40, BATCH_MAX, 8192)
     cases = _cases(max(2 * n_batch, n_pool))
     # warm up both paths on other cases of the same sizes: the compiled steps (cached on disk)
     # are loaded, the designs read, before anything is timed
