@@ -97,14 +97,18 @@ def batch_unsupported(scenario: Scenario) -> str | None:
     return None
 
 
+def _control_steps(scenario: Scenario) -> int:
+    """Control steps the batched loop runs for ``scenario`` (its duration in whole periods)."""
+    return int(math.floor(scenario.duration_s / scenario.simulation.control_period_s + 1e-9))
+
+
 def batch_bytes_per_ship(scenario: Scenario, plant, n_info: int) -> int:
     """Peak bytes :func:`simulate_batch` holds for one ship of ``scenario`` on ``plant`` keeping
     ``n_info`` info series: its states, commands and info series, one row a control step, and the
     observation of every row after the loop (U and beta kept, about six series more while they
     are computed; the other fields are views of the states). Measured with tracemalloc on 1 024
     ships of 1 201 steps, tanker-model: 183 MB, this estimate 182 MB."""
-    steps = int(math.floor(scenario.duration_s / scenario.simulation.control_period_s + 1e-9)) + 1
-    return 8 * steps * (plant.nx + plant.nu + n_info + 8)
+    return 8 * (_control_steps(scenario) + 1) * (plant.nx + plant.nu + n_info + 8)
 
 
 def simulate_batch(scenarios: Sequence[Scenario], controller, plant, *, seeds: Sequence[int | None],
@@ -147,7 +151,7 @@ def simulate_batch(scenarios: Sequence[Scenario], controller, plant, *, seeds: S
         if sc.simulation.control_period_s != h or sc.simulation.substeps != substeps:
             raise ValueError(f"scenarios[{i}].simulation: control_period_s and substeps must match scenarios[0]")
     nx, nu = plant.nx, plant.nu
-    n_steps = np.array([int(math.floor(sc.duration_s / h + 1e-9)) for sc in scenarios])
+    n_steps = np.array([_control_steps(sc) for sc in scenarios])
     horizon = int(n_steps.max())
     # ship-major, so that each run's rows are contiguous and its Result takes views (no copies)
     states = np.empty((n, horizon + 1, nx))
