@@ -45,6 +45,12 @@ def assert_same(a, b, label):
     for key in a.info:
         np.testing.assert_allclose(b.info[key], a.info[key], rtol=TOL, atol=TOL, err_msg=f"{label} info {key}")
     np.testing.assert_allclose(b.clearance_m, a.clearance_m, rtol=TOL, atol=TOL, err_msg=label)
+    # the batched observation (state columns as views, U and beta kept from its loop) is the
+    # observation simulate() computes from its own states
+    assert set(a.observed) == set(b.observed), (label, set(a.observed) ^ set(b.observed))
+    for key in a.observed:
+        np.testing.assert_allclose(b.observed[key], a.observed[key], rtol=TOL, atol=TOL, err_msg=f"{label} observed {key}")
+    np.testing.assert_allclose(b.cross_track_m, a.cross_track_m, rtol=TOL, atol=TOL, err_msg=label)
     ma, mb = summarize(a), summarize(b)
     for key, va in ma.items():
         if key == "wall_time_s":
@@ -96,6 +102,17 @@ def test_batched_equals_simulate_with_per_run_parameters_and_a_current():
     params = [{"delta_m": 5.0}, {"delta_m": 8.0, "lam": 0.15}, {"drift_compensation": False, "eta": 0.5}]
     check_batch(scs, "vf-smc", params)
     check_batch(scs, "los-smc", [{"lookahead": "cross-track"}, {"lookahead_m": 3.0}, {"integral_gain": 0.2}])
+
+
+@pytest.mark.parametrize("plant", ["tanker-model", "nomoto"])
+def test_batch_that_ends_before_its_horizon_observes_every_row(plant):
+    """Every ship arrives long before its duration, at different steps: the loop stops early, and
+    each run's observation (kept from the loop, the last row observed after it) is simulate()'s."""
+    scs = [scenario(f"short{i}", waypoints=((0.0, 0.0), (12.0 + 4.0 * i, 0.0)), duration_s=200.0, plant=plant,
+                    y0=-1.0 - i) for i in range(3)]
+    results = check_batch(scs, "vf-smc")
+    assert [r.status for r in results] == ["arrived"] * 3
+    assert len({r.n for r in results}) == 3 and max(r.n for r in results) < 2000
 
 
 @settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])

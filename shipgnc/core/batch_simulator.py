@@ -97,6 +97,21 @@ def batch_unsupported(scenario: Scenario) -> str | None:
     return None
 
 
+def _state_columns(obs: dict, block: np.ndarray) -> dict[str, int]:
+    """The fields of ``obs`` (an ``observe_array`` of the (N, nx) ``block``) that are views of one
+    column of ``block``: field -> column index. The others are computed from the state."""
+    out = {}
+    cols = [block[:, j] for j in range(block.shape[1])]
+    for key, value in obs.items():
+        if not isinstance(value, np.ndarray) or value.shape != (block.shape[0],):
+            continue
+        for j, col in enumerate(cols):
+            if value.ctypes.data == col.ctypes.data and value.strides == col.strides and value.dtype == col.dtype:
+                out[key] = j
+                break
+    return out
+
+
 def _control_steps(scenario: Scenario) -> int:
     """Control steps the batched loop runs for ``scenario`` (its duration in whole periods)."""
     return int(math.floor(scenario.duration_s / scenario.simulation.control_period_s + 1e-9))
@@ -104,10 +119,11 @@ def _control_steps(scenario: Scenario) -> int:
 
 def batch_bytes_per_ship(scenario: Scenario, plant, n_info: int) -> int:
     """Peak bytes :func:`simulate_batch` holds for one ship of ``scenario`` on ``plant`` keeping
-    ``n_info`` info series: its states, commands and info series, one row a control step, and the
-    observation of every row after the loop (U and beta kept, about six series more while they
-    are computed; the other fields are views of the states). Measured with tracemalloc on 1 024
-    ships of 1 201 steps, tanker-model: 183 MB, this estimate 182 MB."""
+    ``n_info`` info series: its states, commands and info series, one row a control step, the
+    observed fields that are not state columns (U and beta, stored by the loop) and what the
+    batch's runs and rows take besides (about six series more; the other observed fields are
+    views of the states). Measured with tracemalloc on 1 024 ships of 1 201 steps, tanker-model,
+    in a campaign task: 161 MiB at peak, this estimate 178 MiB."""
     return 8 * (_control_steps(scenario) + 1) * (plant.nx + plant.nu + n_info + 8)
 
 
@@ -187,6 +203,11 @@ def simulate_batch(scenarios: Sequence[Scenario], controller, plant, *, seeds: S
     wall0 = _time.perf_counter()
     controller.reset(scenarios, plant, list(seeds))
     info_store: dict[str, np.ndarray] = {}
+    # the observed fields that are not columns of the state (U, beta), one row a step, from the
+    # loop's own observation: the runs' observation is then assembled without observing again
+    derived: dict[str, np.ndarray] = {}
+    columns: dict[str, int] = {}
+    done = 0   # states[:, :done + 1] are filled
     cur, nxt, which = xa, xb, 0
     with np.errstate(all="ignore"):
         for k in range(horizon):
@@ -194,6 +215,11 @@ def simulate_batch(scenarios: Sequence[Scenario], controller, plant, *, seeds: S
                 break
             t = k * h
             obs = plant.observe_array(cur[:n])
+            if k == 0:
+                columns = _state_columns(obs, cur[:n])
+                derived = {key: np.empty((n, horizon + 1)) for key in obs if key not in columns}
+            for key, arr in derived.items():
+                arr[:, k] = obs[key]
             d, nc, info = controller.step(t, obs)
             bad = active & ~(np.isfinite(d) & np.isfinite(nc))
             if bad.any():
@@ -214,6 +240,7 @@ def simulate_batch(scenarios: Sequence[Scenario], controller, plant, *, seeds: S
                 arr[:, k] = value
             buffers[which][1]()
             states[:, k + 1] = nxt[:n]
+            done = k + 1
             cur, nxt, which = nxt, cur, 1 - which
             x, y = obs["x"], obs["y"]
             dist = np.hypot(x - end[:, 0], y - end[:, 1])
@@ -229,10 +256,21 @@ def simulate_batch(scenarios: Sequence[Scenario], controller, plant, *, seeds: S
     wall = (_time.perf_counter() - wall0) / n
 
     plant_description = plant.describe()
-    # every run's observation in one call (the same function finish_run would call run by run)
+    # every run's observation (what finish_run would compute run by run): the state's columns
+    # as views, the derived fields from the loop, and the last filled row observed here
     with np.errstate(all="ignore"):
-        observed_all = {key: np.asarray(v).reshape(n, horizon + 1)
-                        for key, v in plant.observe_array(states.reshape(n * (horizon + 1), nx)).items()}
+        if done == 0:
+            observed_all = {key: np.asarray(v).reshape(n, horizon + 1)
+                            for key, v in plant.observe_array(states.reshape(n * (horizon + 1), nx)).items()}
+        else:
+            final = plant.observe_array(states[:, done])
+            observed_all = {}
+            for key in final:
+                if key in columns:
+                    observed_all[key] = states[:, :, columns[key]]
+                else:
+                    derived[key][:, done] = final[key]
+                    observed_all[key] = derived[key]
     results = []
     for i, sc in enumerate(scenarios):
         m = int(last[i]) + 1
