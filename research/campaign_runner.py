@@ -30,7 +30,7 @@ from typing import Callable, Iterable, Sequence
 from shipgnc.controllers.batched import SUPPORTED as BATCHED_CONTROLLERS
 from shipgnc.controllers.batched import batch_support, batched_controller
 from shipgnc.core.batch_simulator import batch_bytes_per_ship, batch_unsupported, simulate_batch
-from shipgnc.core.metrics import summarize
+from shipgnc.core.metrics import summarize, summarize_many
 from shipgnc.controllers.design import make_designed_controller
 from shipgnc.core.scenario import parse_scenario
 from shipgnc.core.simulator import simulate
@@ -52,8 +52,10 @@ METRIC_INFO = ("psi_d",)
 DASK_CONNECT_TIMEOUT_S = 5
 
 
-def _row(case: Case, rid: str, result) -> dict:
-    row = summarize(result)
+def _row(case: Case, rid: str, result, row: dict | None = None) -> dict:
+    """The campaign row of ``case``: its labels, seed, run id and the metrics ``row`` of
+    ``result`` (computed here when not given)."""
+    row = summarize(result) if row is None else row
     row.pop("wall_time_s", None)
     out = dict(case.labels)
     out["seed"] = case.seed
@@ -143,7 +145,8 @@ def _run_batch(chunk) -> list[tuple[int, dict]]:
         stack = batched_controller(list(controllers), list(scenarios), plants[0], seeds)
         if stack is not None:
             results = simulate_batch(list(scenarios), stack, plants[0], seeds=seeds, info_keys=METRIC_INFO)
-            return [(i, _row(c, rid, r)) for i, c, rid, r in zip(idx, cases, rids, results)]
+            return [(i, _row(c, rid, r, m))
+                    for i, c, rid, r, m in zip(idx, cases, rids, results, summarize_many(results))]
     except Exception as exc:  # the batch as a whole failed: every run again on its own, so one bad run stays one row
         warnings.warn(f"batched run of {len(chunk)} cases failed ({type(exc).__name__}: {exc}); "
                       "running them one by one", RuntimeWarning, stacklevel=2)

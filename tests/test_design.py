@@ -185,3 +185,47 @@ def test_heading_lag_equals_trying_every_shift(seed):
     expected = int(np.argmin(costs)) * h
     got = heading_lag_s(_fake(psi, psi_d, np.zeros_like(t)))
     assert got == pytest.approx(expected, abs=1e-12) or costs[int(round(got / h))] <= min(costs) * (1 + 1e-12)
+
+
+def _every_shift_lag(psi, psi_d, h, max_lag_s=60.0):
+    """The plain definition: every shift tried, non-finite samples skipped, ties to the smaller."""
+    n = len(psi)
+    wrap = lambda a: np.angle(np.exp(1j * a))   # noqa: E731
+    costs = []
+    for m in range(min(int(round(max_lag_s / h)), n // 2) + 1):
+        e = wrap(psi[m:] - psi_d[:n - m])
+        e = e[np.isfinite(e)]
+        costs.append(np.mean(e * e) if e.size else np.inf)
+    return costs, (int(np.argmin(costs)) * h if np.isfinite(min(costs)) else math.nan)
+
+
+def test_heading_lags_of_a_batch_equal_each_run_searched_alone():
+    """heading_lags_s over a campaign-like mix (chunks of equal length searched together): runs of
+    three lengths, more runs than a chunk, a heading that never moves (every shift ties), one run
+    with a NaN sample, one with 12 samples (below the FFT's range) and one without psi_d; each
+    lag equals heading_lag_s of the run alone and the every-shift definition."""
+    from shipgnc.core.metrics import LAG_CHUNK_RUNS, heading_lags_s
+    rng = np.random.default_rng(11)
+    runs = []
+    for k in range(2 * LAG_CHUNK_RUNS + 5):
+        n = (900, 1201, 640)[k % 3]
+        psi_d = np.cumsum(rng.normal(0.0, 0.05, n)) + rng.uniform(-np.pi, np.pi)
+        lag = int(rng.integers(0, 150))
+        psi = np.concatenate([np.full(lag, psi_d[0]), psi_d[:n - lag]]) + rng.normal(0.0, 0.05, n)
+        runs.append((psi, psi_d))
+    runs.append((np.full(800, 0.3), np.full(800, 0.3)))        # every shift has the same cost
+    runs.append((np.full(800, np.pi - 1e-3), np.full(800, -np.pi + 1e-3)))   # across +-pi, constant
+    bad = runs[1][0].copy()
+    bad[50] = np.nan
+    runs.append((bad, runs[1][1]))
+    runs.append((rng.normal(size=12), rng.normal(size=12)))
+    results = [_fake(psi, psi_d, np.zeros(len(psi))) for psi, psi_d in runs]
+    results.append(SimpleNamespace(time=np.arange(5) * 0.1, n=5, info={}, series=None))
+    got = heading_lags_s(results)
+    assert math.isnan(got[-1]) and math.isnan(heading_lag_s(results[-1]))
+    for (psi, psi_d), result, lag in zip(runs, results, got):
+        assert lag == heading_lag_s(result)
+        costs, expected = _every_shift_lag(psi, psi_d, 0.1)
+        m = int(round(lag / 0.1))
+        assert lag == pytest.approx(expected, abs=1e-12) or costs[m] <= min(costs) * (1 + 1e-12) + 1e-15
+    assert got[-5] == 0.0   # exact ties (every cost 0) go to the smallest shift

@@ -5,6 +5,7 @@ Degrees appear only in names ending ``_deg``; everything else is SI.
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 
@@ -108,73 +109,109 @@ def _transform_length(minimum: int) -> int:
     return best
 
 
-def heading_lag_s(result, max_lag_s: float = 60.0) -> float:
-    """Time by which the heading follows its reference (s): the shift tau in [0, max_lag_s]
-    (one control period resolution) that minimises the RMS of wrap(psi(t + tau) - psi_d(t)).
+#: runs whose heading lag is searched together (bounds the transient arrays: 16 runs of 1 201
+#: samples take about 2 MB of spectra, which stay in cache)
+LAG_CHUNK_RUNS = 16
+#: most candidate shifts evaluated exactly per run and round (the rounds double up to it)
+LAG_BLOCK_MAX = 32
+_LAG_WORK = threading.local()
 
-    0 when the heading tracks without delay; NaN without ``info['psi_d']`` or with fewer than
-    two samples. A pure function of the recorded series.
-    """
+
+def _lag_inputs(result, max_lag_s: float):
+    """(h, psi, psi_d, max_shift) of ``result`` for the heading lag, or None when it is NaN."""
     if "psi_d" not in result.info or result.n < 2:
-        return float("nan")
+        return None
     if not (math.isfinite(max_lag_s) and max_lag_s >= 0):
         raise ValueError(f"max_lag_s must be finite and >= 0, got {max_lag_s!r}")
     t = np.asarray(result.time, dtype=float)
     h = float(t[1] - t[0])
     psi, psi_d = result.series("psi"), np.asarray(result.info["psi_d"], dtype=float)
-    n = psi.size
-    max_shift = min(int(round(max_lag_s / h)), n // 2)
-    shifts = range(max_shift + 1)
-    bound = None
-    if max_shift >= 8 and np.all(np.isfinite(psi)) and np.all(np.isfinite(psi_d)):
-        # A lower bound of every shift's mean at once. With c = 2 (1 - cos x) = 4 sin^2(x/2),
-        # wrap(x)^2 = 4 arcsin^2(sqrt(c)/2) = c + c^2/12 + c^3/90 + ... (all terms >= 0), so
-        # wrap(x)^2 >= c + c^2/12 on [-pi, pi], and c^2 = 6 - 8 cos x + 2 cos 2x. The sums of
-        # cos x and cos 2x over x = psi[i + m] - psi_d[i] are cross-correlations (FFT, every
-        # shift at once). The exact mean is then evaluated only for shifts whose bound beats the
-        # best so far: the same result as trying every shift, in O(n log n).
-        # numpy.fft (pocketfft, like scipy.fft): scipy.fft's first import takes about 0.45 s,
-        # paid by every new campaign worker; numpy.fft is also a little faster here (53 vs 62 us)
-        size = _transform_length(n + max_shift)   # no circular wrap for shifts <= max_shift
-        # rows exp(i psi), exp(2i psi), exp(i psi_d), exp(2i psi_d): cos/sin once, then squared
-        # (a complex exp costs 3x as much; the bound's rounding stays far inside its 1e-9 slack)
-        phases = np.empty((4, n), dtype=complex)
-        angles = np.stack([psi, psi_d])
-        phases[0::2].real = np.cos(angles)
-        phases[0::2].imag = np.sin(angles)
-        phases[1::2] = phases[0::2] * phases[0::2]
-        spectra = np.fft.fft(phases, size)
-        corr = np.fft.ifft(spectra[:2] * np.conj(spectra[2:])).real
-        count = n - np.arange(max_shift + 1)
-        cos1, cos2 = corr[0, :max_shift + 1] / count, corr[1, :max_shift + 1] / count
-        bound = (2.0 - 2.0 * cos1) + (6.0 - 8.0 * cos1 + 2.0 * cos2) / 12.0
-        shifts = np.argsort(bound, kind="stable")
-    best, best_m = float("inf"), 0
-    if bound is not None:
-        # exact means for the candidate shifts in blocks (most promising first), all finite here
-        idx = np.arange(n)
-        starts = [0, 4] + list(range(20, len(shifts), 16))   # a small first block: usually enough
-        for start, stop in zip(starts, starts[1:] + [len(shifts)]):
-            block = np.asarray(shifts[start:stop])
-            if bound[block[0]] > best + 1e-9:
-                break
-            j = idx[None, :] + block[:, None]
-            valid = j < n
-            diff = psi[np.minimum(j, n - 1)] - psi_d[None, :]
-            e = remainder_2pi(diff)          # wrap to [-pi, pi]
-            rms_block = np.where(valid, e * e, 0.0).sum(axis=1) / valid.sum(axis=1)
-            done = False
-            for m, rms in zip(block.tolist(), rms_block.tolist()):
-                if bound[m] > best + 1e-9:
-                    done = True
-                    break
-                if rms < best or (rms == best and m < best_m):
-                    best, best_m = rms, m
-            if done:
-                break
-        return best_m * h if math.isfinite(best) else float("nan")
-    for m in shifts:
-        m = int(m)
+    return h, psi, psi_d, min(int(round(max_lag_s / h)), psi.size // 2)
+
+
+def _lag_by_bound(psi: np.ndarray, psi_d: np.ndarray, max_shift: int, work: dict | None = None) -> np.ndarray:
+    """The best shift (samples) of every row of the finite (g, n) ``psi`` and ``psi_d``: the m in
+    [0, max_shift] that minimises mean(wrap(psi[i + m] - psi_d[i])^2), ties to the smaller m.
+
+    A lower bound of every shift's mean at once. With c = 2 (1 - cos x) = 4 sin^2(x/2),
+    wrap(x)^2 = 4 arcsin^2(sqrt(c)/2) = c + c^2/12 + c^3/90 + ... (all terms >= 0), so
+    wrap(x)^2 >= c + c^2/12 on [-pi, pi], and c^2 = 6 - 8 cos x + 2 cos 2x. The sums of cos x and
+    cos 2x over x = psi[i + m] - psi_d[i] are cross-correlations (FFT, every shift at once). The
+    exact mean is then evaluated only for shifts whose bound beats the best so far, most promising
+    first, in rounds of 1, 2, 4, ... candidates a row (all rows of a round together): the same
+    result as trying every shift, in O(n log n).
+
+    ``work`` (a dict, kept between calls) holds the transform arrays of each shape, so that a
+    later call writes into memory already touched (fresh pages cost as much as the arithmetic on
+    them here).
+    """
+    g, n = psi.shape
+    # numpy.fft (pocketfft, like scipy.fft): scipy.fft's first import takes about 0.45 s, paid
+    # by every new campaign worker; numpy.fft is also a little faster here (53 vs 62 us a run)
+    size = _transform_length(n + max_shift)   # no circular wrap for shifts <= max_shift
+    # rows exp(i psi), exp(2i psi), exp(i psi_d), exp(2i psi_d), zero-padded in place (fft's own
+    # padding copies): cos/sin once, then squared (a complex exp costs 3x as much). Both series
+    # are turned by the same angle (psi_d's middle sample), which leaves every difference, so the
+    # bound, as it is and keeps the arguments small, where cos and sin are about twice as fast.
+    # The bound's rounding stays far inside its 1e-9 slack.
+    arrays = None if work is None else work.get((g, size))
+    if arrays is None:
+        arrays = (np.zeros((4, g, size), dtype=complex), np.empty((4, g, size), dtype=complex),
+                  np.empty((2, g, size), dtype=complex))
+        if work is not None:
+            if len(work) >= 4:
+                work.clear()
+            work[(g, size)] = arrays
+    phases, spectra, cross = arrays   # phases[..., n:] is never written: it stays 0
+    angles = np.stack([psi, psi_d]) - psi_d[:, n // 2][None, :, None]
+    phases[0::2, :, :n].real = np.cos(angles)
+    phases[0::2, :, :n].imag = np.sin(angles)
+    np.multiply(phases[0::2, :, :n], phases[0::2, :, :n], out=phases[1::2, :, :n])
+    np.fft.fft(phases, out=spectra)
+    np.multiply(spectra[:2], np.conjugate(spectra[2:], out=spectra[2:]), out=cross)
+    corr = np.fft.ifft(cross, out=cross)[..., :max_shift + 1].real
+    count = n - np.arange(max_shift + 1)
+    cos1, cos2 = corr[0] / count, corr[1] / count
+    bound = (2.0 - 2.0 * cos1) + (6.0 - 8.0 * cos1 + 2.0 * cos2) / 12.0     # (g, shifts)
+    order = np.argsort(bound, axis=1, kind="stable")
+    best, best_m = np.full(g, np.inf), np.zeros(g, dtype=int)
+    # a lone run takes a first block of 4 (one call is dearer than a few more rows); a chunk, 1
+    rows, pos, block = np.arange(g), 0, (4 if g == 1 else 1)
+    # psi[i + m] for every i < n as row m of a window view of psi padded with max_shift zeros
+    # (those samples are masked out of the mean)
+    windows = np.lib.stride_tricks.sliding_window_view(
+        np.concatenate([psi, np.zeros((g, max_shift))], axis=1), n, axis=1)   # (g, shifts, n)
+    idx = np.arange(n)
+    while rows.size and pos <= max_shift:
+        cand = order[rows, pos:pos + block]                                   # (r, b)
+        # only shifts whose bound can still beat the row's best (others cannot win a tie)
+        live = bound[rows[:, None], cand] <= best[rows, None] + 1e-9
+        keep = live[:, 0]   # a row whose most promising remaining shift cannot win is done
+        rows, cand, live = rows[keep], cand[keep], live[keep]
+        if not rows.size:
+            break
+        r_idx, c_idx = np.nonzero(live)
+        run, m = rows[r_idx], cand[r_idx, c_idx]
+        valid = idx[None, :] < (n - m)[:, None]
+        e = remainder_2pi(windows[run, m] - psi_d[run])          # wrap to [-pi, pi]
+        rms = np.where(valid, e * e, 0.0).sum(axis=1) / valid.sum(axis=1)
+        # the smallest mean of each row's block, ties to the smaller shift, against its best
+        table = np.full(cand.shape, np.inf)
+        table[r_idx, c_idx] = rms
+        low = table.min(axis=1)
+        low_m = np.where(table == low[:, None], cand, max_shift + 1).min(axis=1)
+        better = (low < best[rows]) | ((low == best[rows]) & (low_m < best_m[rows]))
+        best[rows[better]], best_m[rows[better]] = low[better], low_m[better]
+        pos += block
+        block = min(2 * block, LAG_BLOCK_MAX)
+    return best_m
+
+
+def _lag_by_every_shift(psi: np.ndarray, psi_d: np.ndarray, max_shift: int) -> float:
+    """The best shift (samples) of one run by trying every shift, skipping non-finite samples;
+    NaN when no shift has a finite sample."""
+    best, best_m, n = float("inf"), 0, psi.size
+    for m in range(max_shift + 1):
         e = np.angle(np.exp(1j * (psi[m:] - psi_d[:n - m])))
         e = e[np.isfinite(e)]
         if e.size == 0:
@@ -182,7 +219,42 @@ def heading_lag_s(result, max_lag_s: float = 60.0) -> float:
         rms = float(np.mean(e * e))
         if rms < best or (rms == best and m < best_m):
             best, best_m = rms, m
-    return best_m * h if math.isfinite(best) else float("nan")
+    return float(best_m) if math.isfinite(best) else float("nan")
+
+
+def heading_lags_s(results, max_lag_s: float = 60.0) -> list[float]:
+    """:func:`heading_lag_s` of every result, runs of equal length and period searched together
+    (one FFT a chunk of runs rather than one a run: what a campaign's batch computes)."""
+    results = list(results)
+    out = [float("nan")] * len(results)
+    groups: dict[tuple, list] = {}
+    for i, result in enumerate(results):
+        inputs = _lag_inputs(result, max_lag_s)
+        if inputs is None:
+            continue
+        h, psi, psi_d, max_shift = inputs
+        if max_shift >= 8 and np.all(np.isfinite(psi)) and np.all(np.isfinite(psi_d)):
+            groups.setdefault((psi.size, h, max_shift), []).append((i, psi, psi_d))
+        else:
+            out[i] = _lag_by_every_shift(psi, psi_d, max_shift) * h
+    work = _LAG_WORK.__dict__.setdefault("arrays", {})   # this thread's transform arrays
+    for (_, h, max_shift), members in groups.items():
+        for start in range(0, len(members), LAG_CHUNK_RUNS):
+            chunk = members[start:start + LAG_CHUNK_RUNS]
+            shifts = _lag_by_bound(np.array([c[1] for c in chunk]), np.array([c[2] for c in chunk]), max_shift, work)
+            for (i, _, _), m in zip(chunk, shifts.tolist()):
+                out[i] = m * h
+    return out
+
+
+def heading_lag_s(result, max_lag_s: float = 60.0) -> float:
+    """Time by which the heading follows its reference (s): the shift tau in [0, max_lag_s]
+    (one control period resolution) that minimises the RMS of wrap(psi(t + tau) - psi_d(t)).
+
+    0 when the heading tracks without delay; NaN without ``info['psi_d']`` or with fewer than
+    two samples. A pure function of the recorded series (:func:`heading_lags_s` of one run).
+    """
+    return heading_lags_s([result], max_lag_s)[0]
 
 
 def metric_notes(result, row: dict) -> dict[str, str]:
@@ -232,6 +304,18 @@ def summarize(result) -> dict:
     undefined (:func:`metric_notes`); outcomes are kept apart: ``success`` (no numerical or
     controller failure), ``arrived`` and ``collided``.
     """
+    return _summary(result, heading_lag_s(result))
+
+
+def summarize_many(results) -> list[dict]:
+    """:func:`summarize` of every result, the heading lags searched together
+    (:func:`heading_lags_s`): the rows of a campaign's batch."""
+    results = list(results)
+    return [_summary(r, lag) for r, lag in zip(results, heading_lags_s(results))]
+
+
+def _summary(result, heading_lag: float) -> dict:
+    """:func:`summarize` with the run's heading lag (s) already computed."""
     ye = result.cross_track_m
     rate = rudder_rate_rad_s(result)
     meta = result.metadata
@@ -260,7 +344,7 @@ def summarize(result) -> dict:
         "rudder_total_variation_deg": math.degrees(rudder_total_variation_rad(result)),
         "heading_rms_error_deg": math.degrees(heading_rms_error_rad(result)),
         "rudder_saturation_fraction": rudder_saturation_fraction(result),
-        "heading_lag_s": heading_lag_s(result),
+        "heading_lag_s": heading_lag,
     }
     out.update(solve_time_stats(result))
     # COLREG encounter metrics when the scenario has target ships (shipgnc.core.encounter_metrics)
