@@ -19,6 +19,7 @@ already finished have been written.
 """
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import signal
@@ -29,8 +30,8 @@ from typing import Callable, Iterable, Sequence
 
 from shipgnc.controllers.batched import SUPPORTED as BATCHED_CONTROLLERS
 from shipgnc.controllers.batched import batch_support, batched_controller
-from shipgnc.core.batch_simulator import batch_bytes_per_ship, batch_unsupported, simulate_batch
-from shipgnc.core.metrics import summarize, summarize_many
+from shipgnc.core.batch_simulator import batch_bytes_per_ship, batch_unsupported, simulate_batch_iter
+from shipgnc.core.metrics import LAG_CHUNK_RUNS, summarize, summarize_many
 from shipgnc.controllers.design import make_designed_controller
 from shipgnc.core.scenario import parse_scenario
 from shipgnc.core.simulator import simulate
@@ -144,9 +145,15 @@ def _run_batch(chunk) -> list[tuple[int, dict]]:
     try:
         stack = batched_controller(list(controllers), list(scenarios), plants[0], seeds)
         if stack is not None:
-            results = simulate_batch(list(scenarios), stack, plants[0], seeds=seeds, info_keys=METRIC_INFO)
-            return [(i, _row(c, rid, r, m))
-                    for i, c, rid, r, m in zip(idx, cases, rids, results, summarize_many(results))]
+            results = simulate_batch_iter(list(scenarios), stack, plants[0], seeds=seeds, info_keys=METRIC_INFO)
+            rows = []
+            # summarised LAG_CHUNK_RUNS at a time (their heading lags together) and dropped:
+            # a batch's Results are never all held at once
+            for start in range(0, len(idx), LAG_CHUNK_RUNS):
+                part = list(itertools.islice(results, LAG_CHUNK_RUNS))
+                rows += [(i, _row(c, rid, r, m)) for i, c, rid, r, m in
+                         zip(idx[start:], cases[start:], rids[start:], part, summarize_many(part))]
+            return rows
     except Exception as exc:  # the batch as a whole failed: every run again on its own, so one bad run stays one row
         warnings.warn(f"batched run of {len(chunk)} cases failed ({type(exc).__name__}: {exc}); "
                       "running them one by one", RuntimeWarning, stacklevel=2)

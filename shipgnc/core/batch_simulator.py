@@ -31,7 +31,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time as _time
-from typing import Sequence
+from typing import Iterator, Sequence
 
 import numpy as np
 
@@ -131,6 +131,23 @@ def simulate_batch(scenarios: Sequence[Scenario], controller, plant, *, seeds: S
                    info_keys: Sequence[str] | None = None, compile_step: bool | str = "auto") -> list[Result]:
     """Run ``scenarios`` together on ``plant`` with a batched ``controller``; one Result each.
 
+    :func:`simulate_batch_iter` as a list (the parameters and results are the same).
+    """
+    return list(simulate_batch_iter(scenarios, controller, plant, seeds=seeds, info_keys=info_keys,
+                                    compile_step=compile_step))
+
+
+def simulate_batch_iter(scenarios: Sequence[Scenario], controller, plant, *, seeds: Sequence[int | None],
+                        info_keys: Sequence[str] | None = None,
+                        compile_step: bool | str = "auto") -> Iterator[Result]:
+    """Run ``scenarios`` together on ``plant`` with a batched ``controller``; their Results one
+    at a time.
+
+    The whole batch is stepped (and bad input refused) in this call; each run's Result is then
+    assembled when the iterator reaches it, so that a caller that summarises and drops them as
+    they come (a campaign) never holds a whole batch of Results: less memory, and memory that is
+    reused while it is still in cache.
+
     Parameters
     ----------
     scenarios : sequence of Scenario
@@ -150,12 +167,12 @@ def simulate_batch(scenarios: Sequence[Scenario], controller, plant, *, seeds: S
 
     Returns
     -------
-    list of Result
+    iterator of Result
         In the order of ``scenarios``.
     """
     n = len(scenarios)
     if n == 0:
-        return []
+        return iter(())
     if len(seeds) != n:
         raise ValueError(f"seeds: expected {n} seeds, got {len(seeds)}")
     h = scenarios[0].simulation.control_period_s
@@ -271,15 +288,16 @@ def simulate_batch(scenarios: Sequence[Scenario], controller, plant, *, seeds: S
                 else:
                     derived[key][:, done] = final[key]
                     observed_all[key] = derived[key]
-    results = []
-    for i, sc in enumerate(scenarios):
-        m = int(last[i]) + 1
-        keys = controller.info_keys(i)
-        # views of run i's own rows (contiguous): finish_run writes only into row m - 1 of its run
-        info_i = {key: info_store[key][i, :m] for key in keys if key in info_store}
-        results.append(finish_run(sc, plant, states[i, :m], commands[i, :m], info_i, int(last[i]),
-                                  status[i], message[i], success[i], wall, seed=seeds[i],
-                                  controller_name=controller.name(i), controller_params=controller.describe(i),
-                                  plant_description=plant_description,
-                                  observed={key: v[i, :m] for key, v in observed_all.items()}))
-    return results
+
+    def each():
+        for i, sc in enumerate(scenarios):
+            m = int(last[i]) + 1
+            keys = controller.info_keys(i)
+            # views of run i's own rows (contiguous): finish_run writes only into row m - 1 of its run
+            info_i = {key: info_store[key][i, :m] for key in keys if key in info_store}
+            yield finish_run(sc, plant, states[i, :m], commands[i, :m], info_i, int(last[i]),
+                             status[i], message[i], success[i], wall, seed=seeds[i],
+                             controller_name=controller.name(i), controller_params=controller.describe(i),
+                             plant_description=plant_description,
+                             observed={key: v[i, :m] for key, v in observed_all.items()})
+    return each()
