@@ -209,16 +209,29 @@ def _die_with(parent_pid: int) -> None:
         pass
 
 
-def _process_pool(n_workers: int):
+def _pool_context():
     import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
     # forkserver: safe next to threads (a Dask client, tqdm's monitor), cheap with preload
     if "forkserver" in mp.get_all_start_methods():
         ctx = mp.get_context("forkserver")
         ctx.set_forkserver_preload(["shipgnc.research.campaign_runner"])
-    else:
-        ctx = mp.get_context("spawn")
-    return ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx, initializer=_die_with,
+        return ctx
+    return mp.get_context("spawn")
+
+
+def start_pool_server(backend: str) -> None:
+    """For the process pool: start the fork server now (it imports the simulator, about a second),
+    so that it loads while this process still expands and checks the campaign; its workers are
+    then forked from a warm server. Nothing for the other backends or without a fork server."""
+    if backend != "processes" or _pool_context().get_start_method() != "forkserver":
+        return
+    from multiprocessing import forkserver
+    forkserver.ensure_running()
+
+
+def _process_pool(n_workers: int):
+    from concurrent.futures import ProcessPoolExecutor
+    return ProcessPoolExecutor(max_workers=n_workers, mp_context=_pool_context(), initializer=_die_with,
                                initargs=(os.getpid(),))
 
 
@@ -303,13 +316,13 @@ def _execute_pool(tasks, on_rows, workers: int, batched: bool, in_flight: int) -
                 except BrokenProcessPool:
                     broken = True
                     if alone:   # it ran alone and its worker died: this case kills the worker
-                        on_rows([_failure(task[0], run_id(task[0]), RuntimeError(
+                        on_rows(task, [_failure(task[0], run_id(task[0]), RuntimeError(
                             "the worker process died while running this case alone (a crash in "
                             "compiled code or the out-of-memory killer)"))])
                     else:
                         suspects.extend(task)
                     continue
-                on_rows(rows)
+                on_rows(task, rows)
             if broken:
                 for task, _alone in pending.values():   # lost with the pool
                     suspects.extend(task)
@@ -322,15 +335,17 @@ def _execute_pool(tasks, on_rows, workers: int, batched: bool, in_flight: int) -
     pool.shutdown(wait=True)
 
 
-def execute(tasks: Iterable[list[Case]], on_rows: Callable[[list[dict]], None], backend: str = "sequential", *,
-            workers: int = 1, dask_address=None, dask_processes: bool = True, client=None,
-            batched: bool = True) -> None:
-    """Run ``tasks`` on ``backend`` and hand each task's rows to ``on_rows`` as they finish."""
+def execute(tasks: Iterable[list[Case]], on_rows: Callable[[list[Case], list[dict]], None],
+            backend: str = "sequential", *, workers: int = 1, dask_address=None, dask_processes: bool = True,
+            client=None, batched: bool = True) -> None:
+    """Run ``tasks`` on ``backend`` and hand each finished task's rows to ``on_rows(cases, rows)``:
+    ``rows[i]`` is the row of ``cases[i]`` (the task's own Case objects, or one case of it run
+    again alone after a worker died)."""
     if backend not in BACKENDS:
         raise ValueError(f"backend {backend!r} unknown; allowed: {', '.join(BACKENDS)}")
     if backend == "sequential":
         for task in tasks:
-            on_rows(run_task(task, batched))
+            on_rows(task, run_task(task, batched))
         return
     in_flight = 2 * max(1, workers)
     tasks = iter(tasks)
@@ -345,12 +360,16 @@ def execute(tasks: Iterable[list[Case]], on_rows: Callable[[list[dict]], None], 
         client = own_client
     try:
         seq = as_completed()
+        of: dict = {}   # future -> its task
         for task in tasks:
-            seq.add(client.submit(run_task, task, batched, pure=False))
+            fut = client.submit(run_task, task, batched, pure=False)
+            of[fut] = task
+            seq.add(fut)
             if seq.count() >= in_flight:
-                on_rows(next(seq).result())
+                done = next(seq)
+                on_rows(of.pop(done), done.result())
         for fut in seq:
-            on_rows(fut.result())
+            on_rows(of.pop(fut), fut.result())
     finally:
         close_dask(own_client, own_cluster)
 
@@ -386,16 +405,19 @@ def run_campaign(cases, backend: str = "sequential", *, workers: int | None = No
     if workers is not None and int(workers) < 1:
         raise ValueError(f"workers must be >= 1, got {workers!r}")
     n_workers = int(workers or os.cpu_count() or 1)
-    order: dict[str, list[int]] = {}
-    for i, c in enumerate(cases):   # equal cases (same id) give equal rows: any order among them
-        order.setdefault(run_id(c), []).append(i)
+    start_pool_server(backend)
+    # where each case's row goes, by the identity of the Case objects the tasks hand back (no
+    # run id to compute here: the workers compute them; one object listed twice gets both rows)
+    slots: dict[int, list[int]] = {}
+    for i, c in enumerate(cases):
+        slots.setdefault(id(c), []).append(i)
     rows: list[dict | None] = [None] * len(cases)
     bar = ProgressBar(len(cases), backend, progress)
     t0 = time.perf_counter()
 
-    def take(task_rows):
-        for row in task_rows:
-            rows[order[row["run_id"]].pop()] = row
+    def take(task, task_rows):
+        for case, row in zip(task, task_rows):
+            rows[slots[id(case)].pop()] = row
         bar.update(task_rows)
     try:
         execute(make_tasks(cases, batch_size=task_size(len(cases), n_workers, backend)), take, backend,

@@ -28,7 +28,8 @@ from shipgnc.research.campaign_cases import (MAX_RUNS, CampaignSpec, Case, build
                                              iter_seeds, load_spec, make_case, monte_carlo_cases, run_id,
                                              scenario_mapping, set_path, spawn_seeds, sweep_cases, validate_cases)
 from shipgnc.research.campaign_runner import (BACKENDS, BATCH_MAX, ProgressBar, close_dask, execute, make_tasks,
-                                              open_dask, run_campaign, run_case, run_task, task_size)
+                                              open_dask, run_campaign, run_case, run_task, start_pool_server,
+                                              task_size)
 from shipgnc.research.campaign_store import ResultStore, StoreError, read_results
 from shipgnc.research.campaign_summary import distribution_table, outcomes, summarize_campaign, wilson_interval
 
@@ -75,6 +76,7 @@ def run_to_directory(cases, out, spec_text: str, *, backend: str = "sequential",
     if int(workers) < 1:
         raise ValueError(f"workers must be >= 1, got {workers!r}")
     t0 = time.perf_counter()
+    start_pool_server(backend)            # the pool's fork server loads while the spec is checked
     ids = validate_cases(cases, source)   # everything checked before anything is written or run
     store = ResultStore(out, spec_text, resume=resume, n_runs=len(ids), versions=package_versions())
     own_dask = (None, None)
@@ -94,7 +96,7 @@ def run_to_directory(cases, out, spec_text: str, *, backend: str = "sequential",
                     buffer.clear()
                 state["flushed"] = time.monotonic()
 
-            def take(rows):
+            def take(task, rows):
                 buffer.extend(rows)
                 state["ran"] += len(rows)
                 bar.update(rows)

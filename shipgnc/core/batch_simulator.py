@@ -123,7 +123,7 @@ def batch_bytes_per_ship(scenario: Scenario, plant, n_info: int) -> int:
     observed fields that are not state columns (U and beta, stored by the loop) and what the
     batch's runs and rows take besides (about six series more; the other observed fields are
     views of the states). Measured with tracemalloc on 1 024 ships of 1 201 steps, tanker-model,
-    in a campaign task: 161 MiB at peak, this estimate 178 MiB."""
+    in a campaign task: 138 MiB at peak, this estimate 178 MiB."""
     return 8 * (_control_steps(scenario) + 1) * (plant.nx + plant.nu + n_info + 8)
 
 
