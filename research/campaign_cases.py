@@ -87,11 +87,28 @@ def iter_seeds(n: int, root_seed: int = 0, block: int = 4096):
         done += min(block, n - done)
 
 
+_SCALARS = (str, int, float, bool, type(None))
+
+
+def _copy_tree(value):
+    """A deep copy of TOML-like data (dicts, lists and scalars, dispatched on the exact type:
+    ``copy.deepcopy`` took most of a Monte Carlo case's construction); anything else through
+    ``copy.deepcopy``."""
+    kind = type(value)
+    if kind is dict:
+        return {k: _copy_tree(v) for k, v in value.items()}
+    if kind is list:
+        return [_copy_tree(v) for v in value]
+    if kind in _SCALARS:
+        return value
+    return copy.deepcopy(value)
+
+
 def scenario_mapping(scenario) -> dict:
     """A TOML-like mapping of a scenario given as a name, a path, a mapping or a Scenario."""
     from shipgnc.core.scenario import Scenario, load_scenario
     if isinstance(scenario, Mapping):
-        return copy.deepcopy(dict(scenario))
+        return _copy_tree(dict(scenario))
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     return scenario.to_dict()
@@ -163,8 +180,8 @@ def set_path(case_parts: dict, path: str, value) -> None:
 def make_case(scenario, controller: str, overrides: Mapping[str, Any], seed: int,
               params: Mapping[str, Any] | None = None, plant_params: Mapping[str, Any] | None = None) -> Case:
     """A :class:`Case` with dotted ``overrides`` applied; the overrides become its labels."""
-    parts = {"scenario": scenario_mapping(scenario), "controller": copy.deepcopy(dict(params or {})),
-             "plant": copy.deepcopy(dict(plant_params or {}))}
+    parts = {"scenario": scenario_mapping(scenario), "controller": _copy_tree(dict(params or {})),
+             "plant": _copy_tree(dict(plant_params or {}))}
     for path, value in overrides.items():
         set_path(parts, path, value)
     return Case(parts["scenario"], controller, parts["controller"], parts["plant"], int(seed), dict(overrides))

@@ -212,3 +212,26 @@ def test_summarize_bad_input_exits_2(tmp_path, capsys):
     assert "nowhere" in capsys.readouterr().err
     assert main(["summarize", str(tmp_path)]) == 2          # a directory without results
     assert "results" in capsys.readouterr().err
+
+
+def test_cases_own_their_mappings():
+    """Each case holds its own copy of the scenario, controller and plant mappings (nested
+    tables, lists, a tuple holding a list, a value of another type): changing one case, or the
+    base, changes no other."""
+    class Tag:
+        def __init__(self, v):
+            self.v = v
+    base = {"name": "own", "duration_s": 10.0, "path": {"waypoints_m": [[0.0, 0.0], [50.0, 0.0]]},
+            "extra": ([1, 2], "x"), "tag": Tag([3])}
+    params = {"gains": {"lam": [0.1, 0.2]}}
+    draws = {"scenario.duration_s": distribution({"uniform": [5.0, 20.0]})}
+    a, b = monte_carlo_cases(base, "vf-smc", 2, draws, params=params)
+    a.scenario["path"]["waypoints_m"][1][0] = -1.0
+    a.scenario["extra"][0].append(9)
+    a.scenario["tag"].v.append(4)
+    a.params["gains"]["lam"][0] = 7.0
+    assert b.scenario["path"]["waypoints_m"][1][0] == 50.0 == base["path"]["waypoints_m"][1][0]
+    assert b.scenario["extra"][0] == [1, 2] == base["extra"][0]
+    assert b.scenario["tag"].v == [3] == base["tag"].v
+    assert b.params["gains"]["lam"][0] == 0.1 == params["gains"]["lam"][0]
+    assert a.scenario["duration_s"] != b.scenario["duration_s"] and base["duration_s"] == 10.0
