@@ -11,10 +11,13 @@
    speed stage of that time, from bench_simulation), since the issue's own figures (2 700 runs a
    minute sequential, a prototype about 17x faster) were taken against it.
 2. **Two cores.** ``run_campaign(..., "processes", workers=2)``: wall time including the pool's
-   start-up, as runs per minute (the median of three campaigns, all three shown), and the rows
-   checked equal to the one-core batched rows.
+   start-up, as runs per minute, and the rows checked equal to the one-core batched rows. The
+   target is read on a campaign of 49 152 runs, about a minute at the target rate: runs a minute
+   over a minute, the fork server's start and each new worker's first task (it faults in its
+   memory: 0.1-1.5 s on this virtual machine) included once, as a campaign pays them. A campaign
+   of 8 192 runs (about 10 s, where that start is a tenth of the time) is shown beside it.
 3. **Memory.** ``run_to_directory`` streaming a spec of 10 000 and of 100 000 short runs (10 s,
-   nomoto plant) to Parquet, each in a fresh process; its peak resident set (``ru_maxrss``).
+   nomoto plant) to Parquet, each in a fresh process; its peak resident set (VmHWM).
 """
 from __future__ import annotations
 
@@ -81,10 +84,23 @@ def _build_lane_step(case) -> None:
              scenario.simulation.substeps).batch_function(1, 0, True)
 
 
-def memory_child(runs: int) -> None:
-    """Run the memory spec with ``runs`` runs into a temporary directory; print JSON with ru_maxrss."""
+def _peak_rss_mb() -> float:
+    """This process's peak resident set (MB): VmHWM on Linux. Not ``ru_maxrss``, which Linux keeps
+    across execve, so a child started from a large process reports its parent's peak (this bench
+    reported the bench process's own 400-540 MB that way until it was found)."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return float(line.split()[1]) / 1024
+    except OSError:
+        pass
     import resource
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
+
+def memory_child(runs: int) -> None:
+    """Run the memory spec with ``runs`` runs into a temporary directory; print JSON with the peak RSS."""
     from shipgnc.research.campaigns import expand_spec, run_to_directory
     text = MEMORY_SPEC.replace("RUNS", str(runs))
     with tempfile.TemporaryDirectory() as tmp:
@@ -92,7 +108,7 @@ def memory_child(runs: int) -> None:
         counts = run_to_directory(expand_spec(text), os.path.join(tmp, "c"), text, progress=False)
         wall = time.perf_counter() - t0
     print(json.dumps({"runs": counts["ran"], "failed": counts["failed"], "wall_s": wall,
-                      "maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+                      "maxrss_mb": _peak_rss_mb()}))
 
 
 def _memory(runs: int) -> dict:
@@ -121,7 +137,7 @@ def main(quick: bool = False) -> str:
     from shipgnc.research.campaign_store import rows_frame
     from shipgnc.research.campaigns import BATCH_MAX, run_campaign, run_case, run_task
     # the batch a campaign steps (BATCH_MAX ships; the pool's 8 192 runs are 8 tasks of that size)
-    n_seq, n_batch, n_pool = (8, 256, 1024) if quick else (40, BATCH_MAX, 8192)
+    n_seq, n_batch, n_short, n_pool = (8, 256, 512, 1024) if quick else (40, BATCH_MAX, 8192, 48 * BATCH_MAX)
     cases = _cases(max(2 * n_batch, n_pool))
     # warm up both paths on other cases of the same sizes: the compiled steps (cached on disk)
     # are loaded, the designs read, before anything is timed
@@ -148,14 +164,14 @@ def main(quick: bool = False) -> str:
     t_seq, t_batch, t_issue = c_seq / n_seq, c_batch / (rounds * n_batch), c_issue / n_seq
     close = _same_rows(rows_frame(single), rows_frame(batched[:n_seq]))
     issue_close = _same_rows(rows_frame(single), rows_frame(issue))
-    pool_walls = []
-    for _ in range(1 if quick else 3):   # the median of three campaigns (wall time varies with the machine)
-        t0 = time.perf_counter()
-        pooled = run_campaign(cases[:n_pool], "processes", workers=2, progress=False)
-        pool_walls.append(time.perf_counter() - t0)
-    t_pool = sorted(pool_walls)[len(pool_walls) // 2]
-    same = _same_rows(pooled.iloc[:n_batch].reset_index(drop=True),
-                      rows_frame(batched).reindex(columns=pooled.columns), tol=0.0)
+    t0 = time.perf_counter()
+    short = run_campaign(cases[:n_short], "processes", workers=2, progress=False)
+    t_short = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    pooled = run_campaign(cases[:n_pool], "processes", workers=2, progress=False)
+    t_pool = time.perf_counter() - t0
+    same = all(_same_rows(frame.iloc[:n_batch].reset_index(drop=True),
+                          rows_frame(batched).reindex(columns=frame.columns), tol=0.0) for frame in (short, pooled))
     ratio = t_seq / t_batch
     rate = n_pool / t_pool * 60
     rows = [{"variant": "sequential single-run loop (run_case), 1 core", "runs": n_seq,
@@ -169,9 +185,13 @@ def main(quick: bool = False) -> str:
              "per run (ms)": 1e3 * t_batch, "runs/min": 60 / t_batch, "vs sequential": ratio,
              "target": f">= 15x: {'met' if ratio >= 15 else 'MISSED'}",
              "rows": "equal to 1e-9" if close else "DIFFER"},
-            {"variant": f"batched, process pool (2 workers), wall time incl. start-up, median of {len(pool_walls)} "
-                        f"({', '.join(f'{n_pool / w * 60:,.0f}' for w in pool_walls)} runs/min)", "runs": n_pool,
-             "per run (ms)": 1e3 * t_pool / n_pool, "runs/min": rate, "vs sequential": t_seq * n_pool / t_pool,
+            {"variant": f"batched, process pool (2 workers), a {t_short:.0f} s campaign, wall time incl. start-up",
+             "runs": n_short, "per run (ms)": 1e3 * t_short / n_short, "runs/min": n_short / t_short * 60,
+             "vs sequential": t_seq * n_short / t_short, "target": "(for reference)",
+             "rows": "identical to 1 core" if same else "DIFFER"},
+            {"variant": f"batched, process pool (2 workers), a {t_pool:.0f} s campaign, wall time incl. start-up",
+             "runs": n_pool, "per run (ms)": 1e3 * t_pool / n_pool, "runs/min": rate,
+             "vs sequential": t_seq * n_pool / t_pool,
              "target": f">= 50 000 runs/min: {'met' if rate >= 50000 else 'MISSED'}",
              "rows": "identical to 1 core" if same else "DIFFER"}]
     table = pd.DataFrame(rows).to_markdown(index=False, floatfmt=",.3g")
