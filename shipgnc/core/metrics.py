@@ -129,7 +129,7 @@ def _lag_inputs(result, max_lag_s: float):
     return h, psi, psi_d, min(int(round(max_lag_s / h)), psi.size // 2)
 
 
-def _lag_by_bound(psi: np.ndarray, psi_d: np.ndarray, max_shift: int, work: dict | None = None) -> np.ndarray:
+def _lag_by_bound(psi: np.ndarray, psi_d: np.ndarray, max_shift: int, work: dict) -> np.ndarray:
     """The best shift (samples) of every row of the finite (g, n) ``psi`` and ``psi_d``: the m in
     [0, max_shift] that minimises mean(wrap(psi[i + m] - psi_d[i])^2), ties to the smaller m.
 
@@ -154,14 +154,12 @@ def _lag_by_bound(psi: np.ndarray, psi_d: np.ndarray, max_shift: int, work: dict
     # are turned by the same angle (psi_d's middle sample), which leaves every difference, so the
     # bound, as it is and keeps the arguments small, where cos and sin are about twice as fast.
     # The bound's rounding stays far inside its 1e-9 slack.
-    arrays = None if work is None else work.get((g, size))
+    arrays = work.get((g, size))
     if arrays is None:
-        arrays = (np.zeros((4, g, size), dtype=complex), np.empty((4, g, size), dtype=complex),
-                  np.empty((2, g, size), dtype=complex))
-        if work is not None:
-            if len(work) >= 4:
-                work.clear()
-            work[(g, size)] = arrays
+        if len(work) >= 4:
+            work.clear()
+        arrays = work[(g, size)] = (np.zeros((4, g, size), dtype=complex), np.empty((4, g, size), dtype=complex),
+                                    np.empty((2, g, size), dtype=complex))
     phases, spectra, cross = arrays   # phases[..., n:] is never written: it stays 0
     angles = np.stack([psi, psi_d]) - psi_d[:, n // 2][None, :, None]
     phases[0::2, :, :n].real = np.cos(angles)
