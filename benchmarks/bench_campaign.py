@@ -9,7 +9,12 @@
    speed of a virtual machine changing while it runs. A third row, for reference, runs the same
    rows with the single run as issue 11 measured it (:func:`issue_time_run_case`: the loop and
    speed stage of that time, from bench_simulation), since the issue's own figures (2 700 runs a
-   minute sequential, a prototype about 17x faster) were taken against it.
+   minute sequential, a prototype about 17x faster) were taken against it. The batched row is
+   split into its stepping loop (the CPU time inside ``simulate_batch_iter``, which steps the
+   whole batch in the call) and the rest: the per-run work that any loop must do for a campaign
+   row (parse, design, the twin's first-step check, Results, metrics, the row). The sequential
+   run over that rest is the ratio a batched simulator could reach if its simulation cost
+   nothing: the ceiling of the "15x today's loop" reading.
 2. **Two cores.** ``run_campaign(..., "processes", workers=2)``: wall time including the pool's
    start-up, as runs per minute, and the rows checked equal to the one-core batched rows. The
    target is read on a campaign of 49 152 runs, about a minute at the target rate: runs a minute
@@ -150,18 +155,37 @@ def main(quick: bool = False) -> str:
     rounds = 2 if quick else 4
     per_round = n_seq // rounds
     single, batched, c_seq, c_batch, c_issue, issue = [], None, 0.0, 0.0, 0.0, []
-    for r in range(rounds):
-        t0 = time.process_time()
-        single += [run_case(c) for c in cases[r * per_round:(r + 1) * per_round]]
-        c_seq += time.process_time() - t0
-        t0 = time.process_time()
-        issue += [issue_time_run_case(c) for c in cases[r * per_round:(r + 1) * per_round]]
-        c_issue += time.process_time() - t0
-        t0 = time.process_time()
-        batched = run_task(cases[:n_batch])
-        c_batch += time.process_time() - t0
+    # the batched stepping loop's own CPU time (simulate_batch_iter steps the whole batch in the
+    # call; Results are assembled later), to split a batched run into the simulation and the
+    # work a run needs whichever loop runs it (parsing, design, metrics, the row)
+    from shipgnc.research import campaign_runner
+    stepping = [0.0]
+    untimed = campaign_runner.simulate_batch_iter
+
+    def timed_iter(*args, **kwargs):
+        t_in = time.process_time()
+        try:
+            return untimed(*args, **kwargs)
+        finally:
+            stepping[0] += time.process_time() - t_in
+    campaign_runner.simulate_batch_iter = timed_iter
+    try:
+        for r in range(rounds):
+            t0 = time.process_time()
+            single += [run_case(c) for c in cases[r * per_round:(r + 1) * per_round]]
+            c_seq += time.process_time() - t0
+            t0 = time.process_time()
+            issue += [issue_time_run_case(c) for c in cases[r * per_round:(r + 1) * per_round]]
+            c_issue += time.process_time() - t0
+            t0 = time.process_time()
+            batched = run_task(cases[:n_batch])
+            c_batch += time.process_time() - t0
+    finally:
+        campaign_runner.simulate_batch_iter = untimed
     n_seq = len(single)
     t_seq, t_batch, t_issue = c_seq / n_seq, c_batch / (rounds * n_batch), c_issue / n_seq
+    t_step = stepping[0] / (rounds * n_batch)
+    t_rest = t_batch - t_step
     close = _same_rows(rows_frame(single), rows_frame(batched[:n_seq]))
     issue_close = _same_rows(rows_frame(single), rows_frame(issue))
     t0 = time.perf_counter()
@@ -185,6 +209,13 @@ def main(quick: bool = False) -> str:
              "per run (ms)": 1e3 * t_batch, "runs/min": 60 / t_batch, "vs sequential": ratio,
              "target": f">= 15x: {'met' if ratio >= 15 else 'MISSED'}",
              "rows": "equal to 1e-9" if close else "DIFFER"},
+            {"variant": "  of which the batched stepping loop (simulate_batch_iter: 1 200 closed-loop steps)",
+             "runs": rounds * n_batch, "per run (ms)": 1e3 * t_step, "runs/min": "",
+             "vs sequential": "", "target": "", "rows": ""},
+            {"variant": "  of which the rest (parse, design, twin check, Results, metrics, rows)",
+             "runs": rounds * n_batch, "per run (ms)": 1e3 * t_rest, "runs/min": 60 / t_rest,
+             "vs sequential": t_seq / t_rest,
+             "target": f"ceiling with a free simulation: {t_seq / t_rest:.1f}x", "rows": ""},
             {"variant": f"batched, process pool (2 workers), a {t_short:.0f} s campaign, wall time incl. start-up",
              "runs": n_short, "per run (ms)": 1e3 * t_short / n_short, "runs/min": n_short / t_short * 60,
              "vs sequential": t_seq * n_short / t_short, "target": "(for reference)",

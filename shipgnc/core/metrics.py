@@ -167,10 +167,13 @@ def _lag_by_bound(psi: np.ndarray, psi_d: np.ndarray, max_shift: int, work: dict
     np.multiply(phases[0::2, :, :n], phases[0::2, :, :n], out=phases[1::2, :, :n])
     np.fft.fft(phases, out=spectra)
     np.multiply(spectra[:2], np.conjugate(spectra[2:], out=spectra[2:]), out=cross)
-    corr = np.fft.ifft(cross, out=cross)[..., :max_shift + 1].real
+    # the bound (2 - 2 cos1) + (6 - 8 cos1 + 2 cos2) / 12 = 5/2 - (8/3) cos1 + (1/6) cos2 is linear
+    # in the two correlations, so one inverse transform of their weighted sum gives it
+    weighted = np.multiply(cross[0], -8.0 / 3.0, out=cross[0])
+    weighted += np.multiply(cross[1], 1.0 / 6.0, out=cross[1])
+    corr = np.fft.ifft(weighted, out=weighted)[..., :max_shift + 1].real
     count = n - np.arange(max_shift + 1)
-    cos1, cos2 = corr[0] / count, corr[1] / count
-    bound = (2.0 - 2.0 * cos1) + (6.0 - 8.0 * cos1 + 2.0 * cos2) / 12.0     # (g, shifts)
+    bound = 2.5 + corr / count     # (g, shifts)
     order = np.argsort(bound, axis=1, kind="stable")
     best, best_m = np.full(g, np.inf), np.zeros(g, dtype=int)
     # a lone run takes a first block of 4 (one call is dearer than a few more rows); a chunk, 1
