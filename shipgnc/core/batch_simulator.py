@@ -41,6 +41,9 @@ from shipgnc.core.obstacles import Obstacle
 from shipgnc.core.scenario import Scenario
 from shipgnc.core.simulator import finish_run
 
+#: control steps whose rows the batched loop gathers step-major before writing them into its
+#: ship-major stores (32 steps of 1 024 ships of 8 states: 2 MB)
+STORE_BLOCK = 32
 #: the Scenario fields whose every value the batched loop handles like simulate()
 KNOWN_SCENARIO_FIELDS = frozenset({
     "name", "duration_s", "plant", "initial_position_m", "initial_heading_rad", "initial_speed_mps",
@@ -122,9 +125,10 @@ def batch_bytes_per_ship(scenario: Scenario, plant, n_info: int) -> int:
     ``n_info`` info series: its states, commands and info series, one row a control step, the
     observed fields that are not state columns (U and beta, stored by the loop) and what the
     batch's runs and rows take besides (about six series more; the other observed fields are
-    views of the states). Measured with tracemalloc on 1 024 ships of 1 201 steps, tanker-model,
-    in a campaign task: 138 MiB at peak, this estimate 178 MiB."""
-    return 8 * (_control_steps(scenario) + 1) * (plant.nx + plant.nu + n_info + 8)
+    views of the states), and the loop's blocks of :data:`STORE_BLOCK` steps of each. Measured
+    with tracemalloc on 1 024 ships of 1 201 steps, tanker-model, in a campaign task: 138 MiB at
+    peak (blocks included), this estimate 183 MiB."""
+    return 8 * (_control_steps(scenario) + 1 + STORE_BLOCK) * (plant.nx + plant.nu + n_info + 8)
 
 
 def simulate_batch(scenarios: Sequence[Scenario], controller, plant, *, seeds: Sequence[int | None],
@@ -224,19 +228,41 @@ def simulate_batch_iter(scenarios: Sequence[Scenario], controller, plant, *, see
     # loop's own observation: the runs' observation is then assembled without observing again
     derived: dict[str, np.ndarray] = {}
     columns: dict[str, int] = {}
-    done = 0   # states[:, :done + 1] are filled
+    # each step's rows go first into blocks of STORE_BLOCK steps, step-major (contiguous writes),
+    # and a full block into the ship-major stores at once: a step's row of every ship lies a whole
+    # run apart in those, so writing it there directly touches a page a ship every step
+    blocks: dict[str, np.ndarray] = {"states": np.empty((STORE_BLOCK, n, nx)),
+                                     "commands": np.empty((STORE_BLOCK, n, nu))}
+    stores: dict[str, tuple[np.ndarray, int]] = {"states": (states, 1), "commands": (commands, 0)}
+
+    def flush(k0: int, count: int) -> None:
+        """Steps k0 .. k0 + count - 1 from the blocks into the stores (states one row later)."""
+        for key, block in blocks.items():
+            store, offset = stores[key]
+            rows_ = slice(k0 + offset, k0 + offset + count)
+            store[:, rows_] = block[:count].swapaxes(0, 1)
+            if key.startswith("info:"):
+                block.fill(np.nan)   # a step that does not report the key leaves NaN, as in simulate()
+
+    done = 0   # states[:, :done + 1] are filled (once the blocks are flushed)
+    k0 = 0     # first step held in the blocks
     cur, nxt, which = xa, xb, 0
     with np.errstate(all="ignore"):
         for k in range(horizon):
             if not active.any():
                 break
             t = k * h
+            slot = k - k0
             obs = plant.observe_array(cur[:n])
             if k == 0:
                 columns = _state_columns(obs, cur[:n])
-                derived = {key: np.empty((n, horizon + 1)) for key in obs if key not in columns}
-            for key, arr in derived.items():
-                arr[:, k] = obs[key]
+                for key in obs:
+                    if key not in columns:
+                        derived[key] = np.empty((n, horizon + 1))
+                        blocks[f"obs:{key}"] = np.empty((STORE_BLOCK, n))
+                        stores[f"obs:{key}"] = (derived[key], 0)
+            for key in derived:
+                blocks[f"obs:{key}"][slot] = obs[key]
             d, nc, info = controller.step(t, obs)
             bad = active & ~(np.isfinite(d) & np.isfinite(nc))
             if bad.any():
@@ -247,17 +273,22 @@ def simulate_batch_iter(scenarios: Sequence[Scenario], controller, plant, *, see
                 active &= ~bad
             np.minimum(np.maximum(d, lo[0]), hi[0], out=ubuf[:n, 0])
             np.minimum(np.maximum(nc, lo[1]), hi[1], out=ubuf[:n, 1])
-            commands[:, k] = ubuf[:n]
-            for key, value in info.items():
-                if info_keys is not None and key not in info_keys:
+            blocks["commands"][slot] = ubuf[:n]
+            for key in (info if info_keys is None else info_keys):
+                if key not in info:
                     continue
-                arr = info_store.get(key)
-                if arr is None:
-                    arr = info_store[key] = np.full((n, horizon + 1), np.nan)
-                arr[:, k] = value
+                block = blocks.get(f"info:{key}")
+                if block is None:
+                    info_store[key] = np.full((n, horizon + 1), np.nan)
+                    block = blocks[f"info:{key}"] = np.full((STORE_BLOCK, n), np.nan)
+                    stores[f"info:{key}"] = (info_store[key], 0)
+                block[slot] = info[key]
             buffers[which][1]()
-            states[:, k + 1] = nxt[:n]
+            blocks["states"][slot] = nxt[:n]
             done = k + 1
+            if slot == STORE_BLOCK - 1:
+                flush(k0, STORE_BLOCK)
+                k0 += STORE_BLOCK
             cur, nxt, which = nxt, cur, 1 - which
             x, y = obs["x"], obs["y"]
             dist = np.hypot(x - end[:, 0], y - end[:, 1])
@@ -270,6 +301,8 @@ def simulate_batch_iter(scenarios: Sequence[Scenario], controller, plant, *, see
                 active &= ~arrived
             if k + 1 >= n_min:
                 active &= n_steps > k + 1
+    if done > k0:
+        flush(k0, done - k0)
     wall = (_time.perf_counter() - wall0) / n
 
     plant_description = plant.describe()
