@@ -256,3 +256,45 @@ def test_batches_shrink_with_the_memory_bound_and_rows_stay_the_same(monkeypatch
     for rows in (cut, cut2):
         for a, b in zip(whole, rows):
             assert_same_row(a, b)
+
+
+class _Intermittent:
+    """A batched controller (the protocol of simulate_batch) whose info key "sometimes" is reported
+    only at some steps (every fifth, and steps 30-40 across the first block boundary)."""
+
+    def reset(self, scenarios, plant, seeds):
+        self.n = len(scenarios)
+
+    def step(self, t, obs):
+        k = int(round(t / 0.1))
+        info = {"always": np.full(self.n, float(k))}
+        if k % 5 == 0 or 30 <= k <= 40:
+            info["sometimes"] = np.arange(self.n) + 1000.0 * k
+        return -0.5 * obs["psi"] - 2.0 * obs["r"], np.full(self.n, 1.0), info
+
+    def info_keys(self, i):
+        return ["always", "sometimes"]
+
+    def name(self, i):
+        return "intermittent"
+
+    def describe(self, i):
+        return {"name": "intermittent"}
+
+
+def test_batched_info_keys_reported_at_some_steps_leave_nan_elsewhere():
+    """The loop gathers rows in blocks of STORE_BLOCK steps: a step that does not report a key
+    must leave NaN in every block, as simulate() does, and every reported value lands on its row."""
+    from shipgnc.core.batch_simulator import STORE_BLOCK
+    scs = [scenario(f"i{i}", plant="nomoto", duration_s=12.0 + 3.0 * i, heading_deg=10.0 * i) for i in range(3)]
+    plant = make_plant("nomoto")
+    results = simulate_batch(scs, _Intermittent(), plant, seeds=[0, 1, 2])
+    assert max(r.n for r in results) > 3 * STORE_BLOCK   # several blocks, the last one partial
+    for i, r in enumerate(results):
+        steps = np.arange(r.n - 1)   # the last row repeats the one before it (finish_run)
+        np.testing.assert_array_equal(r.info["always"][:-1], steps.astype(float))
+        reported = (steps % 5 == 0) | ((steps >= 30) & (steps <= 40))
+        some = r.info["sometimes"][:-1]
+        np.testing.assert_array_equal(some[reported], i + 1000.0 * steps[reported])
+        assert np.isnan(some[~reported]).all()
+        assert r.commands.shape == (r.n, 2) and np.isfinite(r.states).all()
