@@ -187,8 +187,10 @@ def test_example_spec_runs_and_summarizes(tmp_path, capsys):
     summary = json.loads(capsys.readouterr().out)
     assert summary["runs"] == 6 and len(summary["summary"]) == 3
     for row in summary["summary"]:
-        # a 120 s run from 0-10 m off an 80 m path neither arrives nor collides (no obstacles)
-        assert row["success_rate"] == 0.0 and row["collision_rate"] == 0.0 and row["failed"] == 0
+        # a run of up to 240 s from 0-10 m and +-30 deg off an 80 m path at 0.5 m/s arrives, and
+        # there is nothing to collide with
+        assert row["success_rate"] == 1.0 and row["collision_rate"] == 0.0 and row["failed"] == 0
+        assert 0.0 < row["success_lo"] < 1.0 == row["success_hi"]
         assert 0.0 == row["collision_lo"] < row["collision_hi"] < 1.0
     assert (out / "summary.png").is_file() and (out / "summary.csv").is_file()
 
