@@ -160,7 +160,8 @@ def distribution_table(frame, by: str = "controller"):
 
 
 def summary_figure(frame, by: str = "controller", title: str | None = None):
-    """Figure: outcome rates with Wilson bars, and box plots of the distribution metrics, per ``by``."""
+    """Figure: outcome rates with Wilson bars, and box plots of the distribution metrics (whiskers
+    at 1.5 IQR, outliers not drawn), per ``by`` (the x axes' label)."""
     from shipgnc.research.plotting import figure, figure_text
     names = sorted(frame[by].dropna().unique()) if by in frame else ["all"]
     shown = [figure_text(n) for n in names]
@@ -184,15 +185,20 @@ def summary_figure(frame, by: str = "controller", title: str | None = None):
             his.append(max(0.0, hi - rates[-1]))
         ax.bar(x + off, rates, width=0.4, color=colour, label=label, yerr=[los, his], capsize=3)
     ax.set_xticks(x, shown, rotation=30, ha="right")
-    ax.set_ylim(0, 1.05)
+    # headroom above a rate of 1 for the legend, which then never covers a bar
+    ax.set_ylim(0, 1.3)
+    ax.set_yticks(np.linspace(0.0, 1.0, 6))
     ax.set_ylabel("rate (-), 95 % Wilson interval")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="upper center", ncol=2)
+    group_label = figure_text(by) if by in frame else ""
+    ax.set_xlabel(group_label)
     for ax, (col, label) in zip(axes[1:], cols):
         data = [_in_range(frame[frame[by] == name][col]) if by in frame else _in_range(frame[col]) for name in names]
         keep = [i for i, d in enumerate(data) if d.size]
         ax.boxplot([data[i] for i in keep], showfliers=False)
         ax.set_xticks(np.arange(1, len(keep) + 1), [shown[i] for i in keep], rotation=30, ha="right")
         ax.set_ylabel(label)
+        ax.set_xlabel(group_label)
     if title:
         fig.suptitle(figure_text(title, 120))
     return fig
