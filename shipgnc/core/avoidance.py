@@ -11,6 +11,10 @@ from dataclasses import dataclass, fields
 from typing import Any, Mapping
 
 
+#: equal ``[avoidance]`` tables -> their (class, settings) (see AvoidanceSettings.from_mapping)
+_FROM_MAPPING: dict[tuple, tuple[type, Any]] = {}
+
+
 @dataclass(frozen=True)
 class AvoidanceSettings:
     """Repelling field and risk-gate settings (all ours where the paper is silent).
@@ -101,7 +105,30 @@ class AvoidanceSettings:
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any]) -> "AvoidanceSettings":
-        """From a scenario ``[avoidance]`` table (degrees accepted as ``*_deg``)."""
+        """From a scenario ``[avoidance]`` table (degrees accepted as ``*_deg``).
+
+        The settings are frozen, so equal tables share one instance: a table of scalars seen
+        before (same keys, values and value types; ``1`` is not ``True``) is not validated again
+        (every controller reset reads its scenario's table, about 5 us each).
+        """
+        try:
+            key = tuple(sorted((k, type(v), v) for k, v in data.items()))
+            hash(key)
+        except TypeError:   # unhashable values (a list): built and checked as below
+            key = None
+        if key is not None:
+            cached = _FROM_MAPPING.get(key)
+            if cached is not None and cached[0] is cls:
+                return cached[1]
+        made = cls._from_mapping(data)
+        if key is not None:
+            if len(_FROM_MAPPING) >= 256:
+                _FROM_MAPPING.clear()
+            _FROM_MAPPING[key] = (cls, made)
+        return made
+
+    @classmethod
+    def _from_mapping(cls, data: Mapping[str, Any]) -> "AvoidanceSettings":
         allowed = {f.name for f in fields(cls)} | set(cls._DEG_KEYS)
         unknown = set(data) - allowed
         if unknown:
