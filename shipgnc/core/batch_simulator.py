@@ -231,18 +231,18 @@ def simulate_batch_iter(scenarios: Sequence[Scenario], controller, plant, *, see
     # each step's rows go first into blocks of STORE_BLOCK steps, step-major (contiguous writes),
     # and a full block into the ship-major stores at once: a step's row of every ship lies a whole
     # run apart in those, so writing it there directly touches a page a ship every step
-    blocks: dict[str, np.ndarray] = {"states": np.empty((STORE_BLOCK, n, nx)),
-                                     "commands": np.empty((STORE_BLOCK, n, nu))}
-    stores: dict[str, tuple[np.ndarray, int]] = {"states": (states, 1), "commands": (commands, 0)}
+    state_block, command_block = np.empty((STORE_BLOCK, n, nx)), np.empty((STORE_BLOCK, n, nu))
+    obs_blocks: dict[str, np.ndarray] = {}    # the derived observed fields'
+    info_blocks: dict[str, np.ndarray] = {}   # the kept info series'
+    # (block, its store, the store's row of the block's first step, refilled with NaN when flushed)
+    flushes = [(state_block, states, 1, False), (command_block, commands, 0, False)]
 
     def flush(k0: int, count: int) -> None:
         """Steps k0 .. k0 + count - 1 from the blocks into the stores (states one row later)."""
-        for key, block in blocks.items():
-            store, offset = stores[key]
-            rows_ = slice(k0 + offset, k0 + offset + count)
-            store[:, rows_] = block[:count].swapaxes(0, 1)
-            if key.startswith("info:"):
-                block.fill(np.nan)   # a step that does not report the key leaves NaN, as in simulate()
+        for block, store, offset, refill in flushes:
+            store[:, k0 + offset:k0 + offset + count] = block[:count].swapaxes(0, 1)
+            if refill:   # an info key a step does not report stays NaN there, as in simulate()
+                block.fill(np.nan)
 
     done = 0   # states[:, :done + 1] are filled (once the blocks are flushed)
     k0 = 0     # first step held in the blocks
@@ -259,10 +259,10 @@ def simulate_batch_iter(scenarios: Sequence[Scenario], controller, plant, *, see
                 for key in obs:
                     if key not in columns:
                         derived[key] = np.empty((n, horizon + 1))
-                        blocks[f"obs:{key}"] = np.empty((STORE_BLOCK, n))
-                        stores[f"obs:{key}"] = (derived[key], 0)
-            for key in derived:
-                blocks[f"obs:{key}"][slot] = obs[key]
+                        obs_blocks[key] = np.empty((STORE_BLOCK, n))
+                        flushes.append((obs_blocks[key], derived[key], 0, False))
+            for key, block in obs_blocks.items():
+                block[slot] = obs[key]
             d, nc, info = controller.step(t, obs)
             bad = active & ~(np.isfinite(d) & np.isfinite(nc))
             if bad.any():
@@ -273,18 +273,18 @@ def simulate_batch_iter(scenarios: Sequence[Scenario], controller, plant, *, see
                 active &= ~bad
             np.minimum(np.maximum(d, lo[0]), hi[0], out=ubuf[:n, 0])
             np.minimum(np.maximum(nc, lo[1]), hi[1], out=ubuf[:n, 1])
-            blocks["commands"][slot] = ubuf[:n]
+            command_block[slot] = ubuf[:n]
             for key in (info if info_keys is None else info_keys):
                 if key not in info:
                     continue
-                block = blocks.get(f"info:{key}")
+                block = info_blocks.get(key)
                 if block is None:
                     info_store[key] = np.full((n, horizon + 1), np.nan)
-                    block = blocks[f"info:{key}"] = np.full((STORE_BLOCK, n), np.nan)
-                    stores[f"info:{key}"] = (info_store[key], 0)
+                    block = info_blocks[key] = np.full((STORE_BLOCK, n), np.nan)
+                    flushes.append((block, info_store[key], 0, True))
                 block[slot] = info[key]
             buffers[which][1]()
-            blocks["states"][slot] = nxt[:n]
+            state_block[slot] = nxt[:n]
             done = k + 1
             if slot == STORE_BLOCK - 1:
                 flush(k0, STORE_BLOCK)
