@@ -150,9 +150,10 @@ def _run_batch(chunk) -> list[tuple[int, dict]]:
             # summarised LAG_CHUNK_RUNS at a time (their heading lags together) and dropped:
             # a batch's Results are never all held at once
             for start in range(0, len(idx), LAG_CHUNK_RUNS):
+                stop = start + LAG_CHUNK_RUNS
                 part = list(itertools.islice(results, LAG_CHUNK_RUNS))
                 rows += [(i, _row(c, rid, r, m)) for i, c, rid, r, m in
-                         zip(idx[start:], cases[start:], rids[start:], part, summarize_many(part))]
+                         zip(idx[start:stop], cases[start:stop], rids[start:stop], part, summarize_many(part))]
             return rows
     except Exception as exc:  # the batch as a whole failed: every run again on its own, so one bad run stays one row
         warnings.warn(f"batched run of {len(chunk)} cases failed ({type(exc).__name__}: {exc}); "
