@@ -27,7 +27,8 @@ from shipgnc.core.params import as_float
 
 #: the largest campaign a spec may expand to (runs); larger studies are several specs
 MAX_RUNS = 1_000_000
-SPEC_KEYS = ("name", "scenario", "controller", "seed", "params", "plant_params", "sweep", "monte_carlo")
+SPEC_KEYS = ("name", "scenario", "controller", "seed", "params", "plant_params", "overrides", "sweep",
+             "monte_carlo")
 
 
 @dataclass(frozen=True)
@@ -305,7 +306,7 @@ def expand_spec(text: str, source: str = "<spec>", *, max_runs: int = MAX_RUNS) 
     seed = data.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
         raise ValueError(f"{source}: seed: expected an integer in [0, 2**63), got {seed!r}")
-    for key in ("params", "plant_params", "sweep", "monte_carlo"):
+    for key in ("params", "plant_params", "overrides", "sweep", "monte_carlo"):
         if key in data and not isinstance(data[key], Mapping):
             raise ValueError(f"{source}: {key}: expected a table ([{key}]), got {data[key]!r}")
     if not isinstance(data["scenario"], (str, Mapping)):
@@ -317,11 +318,26 @@ def expand_spec(text: str, source: str = "<spec>", *, max_runs: int = MAX_RUNS) 
     params, plant_params = dict(data.get("params", {})), dict(data.get("plant_params", {}))
     _check_value(params, f"{source}: params")
     _check_value(plant_params, f"{source}: plant_params")
+    overrides = dict(data.get("overrides", {}))
     sweep = dict(data.get("sweep", {}))
     mc = dict(data.get("monte_carlo", {}))
-    for key in list(sweep) + [k for k in mc if k != "runs"]:
+    for key in list(overrides) + list(sweep) + [k for k in mc if k != "runs"]:
         if key.split(".")[0] not in ("scenario", "controller", "plant") or "." not in key:
             raise ValueError(f"{source}: {key!r}: parameter paths start with scenario., controller. or plant.")
+    for key in overrides:
+        also = [t for t, table in (("sweep", sweep), ("monte_carlo", mc)) if key in table]
+        if also:
+            raise ValueError(f"{source}: overrides.{key}: also in [{also[0]}]; a path is fixed in [overrides] "
+                             f"or varied in [sweep] / [monte_carlo], not both")
+        _check_value(overrides[key], f"{source}: overrides.{key}")
+    # [overrides]: fixed values at dotted paths, applied once to the base scenario and parameters
+    # (no label column: every run has them); [sweep] and [monte_carlo] then act on the result
+    parts = {"scenario": scenario, "controller": params, "plant": plant_params}
+    for key, value in overrides.items():
+        try:
+            set_path(parts, key, _copy_tree(value))
+        except ValueError as exc:
+            raise ValueError(f"{source}: overrides.{key}: {exc}") from None
     points = 1
     for key, values in sweep.items():
         if not isinstance(values, list) or not values:

@@ -139,6 +139,40 @@ def test_load_spec_product_of_sweep_and_runs():
         load_spec(SPEC.replace('controller = "vf-smc"', 'controller = "nope"'))
 
 
+def test_spec_overrides_fix_values_for_every_run_without_labels():
+    """[overrides]: dotted paths with one value each, applied to every case (scenario, controller
+    and plant), no label column; a path also swept or drawn, a bad path or a non-finite value is
+    refused with its name."""
+    spec = SPEC.replace("[sweep]", '[overrides]\n"scenario.duration_s" = 33.0\n"scenario.initial.position_m.1" = -4.0\n'
+                        '"controller.theta_offset" = 1.5\n"plant.params.T_s" = 25.0\n[sweep]')
+    base, cases = load_spec(SPEC), load_spec(spec)
+    assert len(cases) == len(base) == 4
+    for c, b in zip(cases, base):
+        assert c.scenario["duration_s"] == 33.0 and c.scenario["initial"]["position_m"][1] == -4.0
+        assert c.params["theta_offset"] == 1.5 and c.params["delta_m"] == b.params["delta_m"]
+        assert c.plant_params == {"params": {"T_s": 25.0}}
+        assert set(c.labels) == set(b.labels) == {"controller.delta_m", "scenario.initial.heading_deg"}
+        assert c.seed == b.seed and c.labels == b.labels   # the draws do not move
+    assert b.scenario["duration_s"] != 33.0
+    # nothing else moves: the scenario is the base one with the two fields written in
+    for c, b in zip(cases, base):
+        scen = json.loads(json.dumps(b.scenario))
+        scen["duration_s"], scen["initial"]["position_m"][1] = 33.0, -4.0
+        assert c.scenario == scen
+    with pytest.raises(ValueError, match=r"overrides.controller.delta_m: also in \[sweep\]"):
+        load_spec(SPEC.replace("[sweep]", '[overrides]\n"controller.delta_m" = 3.0\n[sweep]'))
+    with pytest.raises(ValueError, match=r"overrides.scenario.initial.heading_deg: also in \[monte_carlo\]"):
+        load_spec(SPEC.replace("[sweep]", '[overrides]\n"scenario.initial.heading_deg" = 3.0\n[sweep]'))
+    with pytest.raises(ValueError, match=r"overrides.scenario.initial.position_m.7: .*out of range"):
+        load_spec(SPEC.replace("[sweep]", '[overrides]\n"scenario.initial.position_m.7" = 3.0\n[sweep]'))
+    with pytest.raises(ValueError, match="overrides.scenario.duration_s: nan is not a finite number"):
+        load_spec(SPEC.replace("[sweep]", '[overrides]\n"scenario.duration_s" = nan\n[sweep]'))
+    with pytest.raises(ValueError, match="parameter paths start with"):
+        load_spec(SPEC.replace("[sweep]", '[overrides]\n"duration_s" = 3.0\n[sweep]'))
+    with pytest.raises(ValueError, match="overrides: expected a table"):
+        load_spec('overrides = 3\n' + SPEC)
+
+
 def test_campaign_cli_json_and_parquet(tmp_path, capsys):
     spec = tmp_path / "spec.toml"
     spec.write_text(SPEC.replace('scenario = "offset-start"', "") .replace(
