@@ -297,10 +297,17 @@ def main(quick: bool = False) -> str:
                          f"{statistics.median(l_old) * 1e6 / new.n:.2f} | "
                          f"{statistics.median(l_old) / statistics.median(l_new):.2f}x |")
         ratio = med_issue / med
+        # the ratio within each interleaved repetition: its quartiles show how far the verdict
+        # rests on the machine's phase (this VM's speed moves 1.5-2x between phases)
+        q1, _, q3 = statistics.quantiles([b / a for a, b in zip(t_new, t_issue)], n=4)
         target = ""
         if plant_name == "tanker-model":
-            target = f">= 2x the issue-time run: {'met' if ratio >= 2.0 else 'MISSED'}"
-        rows.append(f"| {plant_name} | {med * 1e3:.2f} | {med_issue * 1e3:.2f} | {ratio:.2f}x | {med_old * 1e3:.2f} | "
+            verdict = "met" if ratio >= 2.0 else "MISSED"
+            if q1 < 2.0 <= q3:
+                verdict += " (its quartiles straddle 2x)"
+            target = f">= 2x the issue-time run: {verdict}"
+        rows.append(f"| {plant_name} | {med * 1e3:.2f} | {med_issue * 1e3:.2f} | {ratio:.2f}x ({q1:.2f}-{q3:.2f}) | "
+                    f"{med_old * 1e3:.2f} | "
                     f"{med_old / med:.2f}x | {sc.duration_s / med:,.0f} | "
                     f"{ref * 1e3:,.0f} | {ref / med:,.0f}x | {same} | {target} |")
     rows.append("")
@@ -308,7 +315,7 @@ def main(quick: bool = False) -> str:
     rows.append("")
     rows.append(f"120 s scenario `offset-start`, control period {base.simulation.control_period_s} s, RK4 with "
                 f"{base.simulation.substeps} substeps; CPU time of the whole call (loop, result assembly), median of "
-                f"{repeats} interleaved repetitions. Second table: the same loops driving a controller that replays the run's recorded commands and info (what the loop itself costs). Load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPU(s).")
+                f"{repeats} interleaved repetitions; in brackets the quartiles of the ratio within each repetition. Second table: the same loops driving a controller that replays the run's recorded commands and info (what the loop itself costs). Load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPU(s).")
     return "\n".join(rows)
 
 
