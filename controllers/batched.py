@@ -161,11 +161,10 @@ class BatchedSMCStack:
             self.delta_m = _col(x.delta_m for x in g)
             self.k_theta, self.theta0 = _col(x.k_theta for x in g), _col(x.theta0 for x in g)
         self.field = BatchedObstacleField(g)
-        # the look-ahead switch (VectorFieldGuidance._lookahead_switch) where it can act: a reach
+        # the look-ahead switch (PathLookahead._lookahead_switch) where it can act: a reach
         # field (run as it is, ship by ship) on a path with a turn
-        look = [] if self.is_los else [
-            i for i in self.field.scalar_rows
-            if g[i].path_lookahead and self.last_seg[i] > 0 and g[i].field.settings.variant == "reach"]
+        look = [i for i in self.field.scalar_rows
+                if g[i].path_lookahead and self.last_seg[i] > 0 and g[i].field.settings.variant == "reach"]
         self.look_rows = np.array(look, dtype=int)
         self.look_horizon = np.array([g[i].field.horizon_m for i in look])
         # U_d near an obstacle, computed as the scalar guidance does (path speed * ratio)
@@ -234,9 +233,10 @@ class BatchedSMCStack:
         dx, dy = x - x0, y - y0
         return -dx * s + dy * c, gamma, k
 
-    def _lookahead(self, t, obs, ye, gamma, k):
+    def _lookahead(self, t, obs, ye, gamma, k, y_int=None):
         """The look-ahead switch of the scalar guidance (its own method, on run i's floats) for
-        the runs that are within the reach horizon of the end of a segment that is not their last."""
+        the runs that are within the reach horizon of the end of a segment that is not their last;
+        ``y_int``: the LOS integral states (None: the vector field's law has none)."""
         rows = self.look_rows
         kr = k[rows]
         x, y = obs["x"][rows], obs["y"][rows]
@@ -248,7 +248,8 @@ class BatchedSMCStack:
         for i in rows[near_end]:
             o = _Observed(float(obs["x"][i]), float(obs["y"][i]), float(obs["U"][i]))
             ki = int(k[i])
-            ye_i, gamma_i, k_i = self.controllers[i].guidance._lookahead_switch(t, o, float(ye[i]), float(gamma[i]), ki)
+            ye_i, gamma_i, k_i = self.controllers[i].guidance._lookahead_switch(
+                t, o, float(ye[i]), float(gamma[i]), ki, 0.0 if y_int is None else float(y_int[i]))
             if k_i != ki:
                 if not switched:
                     ye, gamma, k, switched = ye.copy(), gamma.copy(), k.copy(), True
@@ -265,6 +266,11 @@ class BatchedSMCStack:
             new_leg = k != self.segment
             self.segment = k
             self.y_int = np.where(new_leg, 0.0, self.y_int)
+            if self.look_rows.size:   # as LOSGuidance.__call__: after the reset, and a switch resets again
+                ye, gamma, k = self._lookahead(t, obs, ye, gamma, k, self.y_int)
+                new_leg = k != self.segment
+                self.segment = k
+                self.y_int = np.where(new_leg, 0.0, self.y_int)
             delta = np.where(self.cross_mode,
                              (self.d_max - self.d_min) * np.exp(-self.k_delta * ye * ye) + self.d_min,
                              self.lookahead)

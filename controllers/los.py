@@ -39,6 +39,7 @@ from __future__ import annotations
 import math
 
 from shipgnc.controllers.obstacle_field import AvoidanceSettings, ObstacleField
+from shipgnc.controllers.path_lookahead import PathLookahead
 from shipgnc.controllers.vf_smc import build_cascade, cascade_schema
 from shipgnc.core.interfaces import Cascade
 from shipgnc.core.path import PathTracker
@@ -56,7 +57,7 @@ def cross_track_lookahead(y_e: float, delta_min_m: float, delta_max_m: float, k_
     return (delta_max_m - delta_min_m) * math.exp(-k_per_m2 * y_e * y_e) + delta_min_m
 
 
-class LOSGuidance:
+class LOSGuidance(PathLookahead):
     """LOS or ILOS guidance: observation -> (psi_d, U_d, info).
 
     Parameters
@@ -75,6 +76,11 @@ class LOSGuidance:
         Subtract the measured drift angle beta.
     switch_radius_m : float
         Waypoint switching distance before a segment end (m).
+    path_lookahead : bool
+        The look-ahead switch of the vector-field guidance (:mod:`shipgnc.controllers.path_lookahead`,
+        ours): near a segment's end, switch early when the next leg enters an obstacle's ConfP
+        that the present course does not. Acts only with the obstacle field (``avoidance``), the
+        reach rule and a next segment, so never in ``los-smc`` and ``ilos-smc``.
     avoidance : dict or None
         None: no obstacle field. A dict (possibly empty): add the repelling field + VO gate
         with these overrides of the scenario's ``[avoidance]`` settings.
@@ -82,7 +88,8 @@ class LOSGuidance:
 
     def __init__(self, lookahead_m: float = 5.16, lookahead: str = "constant", lookahead_min_m: float = 2.58,
                  lookahead_max_m: float = 10.32, lookahead_gain_per_m2: float = 0.1, integral_gain: float = 0.0,
-                 drift_compensation: bool = False, switch_radius_m: float = 0.0, avoidance: dict | None = None):
+                 drift_compensation: bool = False, switch_radius_m: float = 0.0, path_lookahead: bool = True,
+                 avoidance: dict | None = None):
         if lookahead not in LOOKAHEAD_MODES:
             raise ValueError(f"lookahead: {lookahead!r} not allowed; allowed: {', '.join(LOOKAHEAD_MODES)}")
         for key, v in (("lookahead_m", lookahead_m), ("lookahead_min_m", lookahead_min_m),
@@ -99,11 +106,12 @@ class LOSGuidance:
         self.d_min, self.d_max, self.k_delta = float(lookahead_min_m), float(lookahead_max_m), float(lookahead_gain_per_m2)
         self.sigma, self.drift = float(integral_gain), bool(drift_compensation)
         self.switch_radius_m = float(switch_radius_m)
+        self.path_lookahead = bool(path_lookahead)
         self.avoidance_overrides = None if avoidance is None else dict(avoidance)
         self.params = {"lookahead_m": lookahead_m, "lookahead": lookahead, "lookahead_min_m": lookahead_min_m,
                        "lookahead_max_m": lookahead_max_m, "lookahead_gain_per_m2": lookahead_gain_per_m2,
                        "integral_gain": integral_gain, "drift_compensation": drift_compensation,
-                       "switch_radius_m": switch_radius_m, "avoidance": avoidance}
+                       "switch_radius_m": switch_radius_m, "path_lookahead": path_lookahead, "avoidance": avoidance}
 
     def reset(self, scenario, plant, seed=None) -> None:
         self.tracker = PathTracker(scenario.path, self.switch_radius_m)
@@ -123,10 +131,21 @@ class LOSGuidance:
             return self.lookahead_m
         return cross_track_lookahead(y_e, self.d_min, self.d_max, self.k_delta)
 
+    def course_on(self, gamma_p: float, y_e: float, y_int: float = 0.0) -> float:
+        """The LOS course before drift compensation, psi_d of the module docstring with beta = 0
+        (rad), on a segment of path angle ``gamma_p`` at cross-track error ``y_e`` (m) with the
+        ILOS integral state ``y_int`` (m): what :meth:`__call__` steers (the look-ahead switch's
+        courses)."""
+        return los_heading(gamma_p, y_e + self.sigma * y_int, self.lookahead_at(y_e))
+
     def __call__(self, t, obs):
         y_e, gamma_p, k = self.tracker.update(obs.x, obs.y)
         if k != self.segment:  # a new leg: its offset has nothing to do with the last one's
             self.segment, self.y_int = k, 0.0
+        if self.path_lookahead and self.field is not None:
+            y_e, gamma_p, k = self._lookahead_switch(t, obs, y_e, gamma_p, k, self.y_int)
+            if k != self.segment:
+                self.segment, self.y_int = k, 0.0
         delta = self.lookahead_at(y_e)
         y_eff = y_e + self.sigma * self.y_int
         chi_v = los_heading(gamma_p, y_eff, delta)

@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 
 from shipgnc.controllers.obstacle_field import AvoidanceSettings, ObstacleField
+from shipgnc.controllers.path_lookahead import PathLookahead
 from shipgnc.core.path import PathTracker
 
 HALF_PI = 0.5 * math.pi
@@ -64,7 +65,7 @@ def cross_track_rate(y_e: float, U: float, delta_m: float, theta: float) -> floa
     return -math.copysign(U / math.sqrt(1.0 + math.exp(-2.0 * log_ratio)) if log_ratio > -350 else 0.0, y_e)
 
 
-class VectorFieldGuidance:
+class VectorFieldGuidance(PathLookahead):
     """Guidance of eq. (11) (+ eq. 24 with obstacles): observation -> (psi_d, U_d, info).
 
     Parameters
@@ -114,31 +115,10 @@ class VectorFieldGuidance:
         self.field = (ObstacleField(scenario.obstacles, settings, plant.hull_length_m, plant.hull_beam_m)
                       if scenario.obstacles and settings.enabled else None)
 
-    def _lookahead_switch(self, t, obs, y_e, gamma_p, k):
-        """(y_e, gamma_p, k) after the look-ahead switch (the ``path_lookahead`` parameter).
-
-        Within H (the reach horizon) of the end of segment k, the next leg is tested by the reach
-        rule (:meth:`ObstacleField.reaches_ahead`): the leg itself from its waypoint, and the
-        course the guidance would choose on it (eq. 11 for segment k + 1 at the ship's position).
-        If either enters, within H, the ConfP of an obstacle beyond the waypoint that the present
-        course does not, the tracker moves to segment k + 1 now: the ship takes up the next leg
-        early and the reach rule acts on it while the turn can still be made, instead of from
-        the switch point on.
-        """
-        path = self.tracker.path
-        if k >= path.n_segments - 1:
-            return y_e, gamma_p, k
-        _, s, _ = path.cross_track(obs.x, obs.y, k)
-        if not path.segment(k)[3] - s < self.field.horizon_m:
-            return y_e, gamma_p, k
-        ye_n, _, gamma_n = path.cross_track(obs.x, obs.y, k + 1)
-        chi_now = vector_field_course(gamma_p, y_e, self.delta_m, self.k_theta * abs(y_e) + self.theta0)
-        chi_next = vector_field_course(gamma_n, ye_n, self.delta_m, self.k_theta * abs(ye_n) + self.theta0)
-        x1, y1, _, _, c1, s1 = path._segments[k + 1]
-        if not self.field.reaches_ahead(obs.x, obs.y, chi_now, chi_next, obs.U, t, (x1, y1, c1, s1)):
-            return y_e, gamma_p, k
-        self.tracker.k = k + 1
-        return ye_n, gamma_n, k + 1
+    def course_on(self, gamma_p: float, y_e: float, y_int: float = 0.0) -> float:
+        """eq. (11) before drift compensation on a segment of path angle ``gamma_p`` at
+        cross-track error ``y_e`` (m) (the look-ahead switch's courses; ``y_int`` unused)."""
+        return vector_field_course(gamma_p, y_e, self.delta_m, self.k_theta * abs(y_e) + self.theta0)
 
     def __call__(self, t, obs):
         y_e, gamma_p, k = self.tracker.update(obs.x, obs.y)

@@ -7,7 +7,8 @@ into view closer than the plant's advance. Two rules act on it:
 
 * the per-plant design (controllers/design.py) switches one advance A (35 deg turning circle)
   before the waypoint, a ship's wheel-over point;
-* the look-ahead switch of the vector-field guidance (``path_lookahead``, on by default): within
+* the look-ahead switch of the vector-field guidance and of ``los-smc-vo`` (``path_lookahead``, on
+  by default, controllers/path_lookahead.py): within
   the reach horizon H of a segment's end, the next leg is tested by the reach rule, and an
   obstacle beyond the waypoint that it would meet within H makes the guidance take up the next
   leg at once.
@@ -90,24 +91,29 @@ def test_an_obstacle_just_after_a_turn_is_avoided(case):
         assert float(np.min(res.clearance_m)) > 0.0
 
 
-def _controller(kind, sc, plant, **params):
+def _controller(kind, sc, plant, name="vf-smc", **params):
     if kind == "designed":
-        return make_designed_controller("vf-smc", sc, plant, **params)
-    return make_controller("vf-smc", None, **params)
+        return make_designed_controller(name, sc, plant, **params)
+    return make_controller(name, None, **params)
 
 
-@pytest.mark.parametrize("case", AFTER_TURN, ids=[c[0] for c in AFTER_TURN])
-def test_an_obstacle_right_after_a_sharp_turn_is_avoided_with_the_look_ahead(case):
+# los-smc-vo shares the look-ahead switch (controllers/path_lookahead.py); the first three layouts
+# are hard for it too (the kvlcc2 one it passes without the switch)
+AFTER_TURN_RUNS = [(c, "vf-smc") for c in AFTER_TURN] + [(c, "los-smc-vo") for c in AFTER_TURN[:3]]
+
+
+@pytest.mark.parametrize("case, name", AFTER_TURN_RUNS, ids=[f"{c[0]}-{n}" for c, n in AFTER_TURN_RUNS])
+def test_an_obstacle_right_after_a_sharp_turn_is_avoided_with_the_look_ahead(case, name):
     plant_name, kind, speed, duration, waypoints, obstacles = case
     sc = _scenario(plant_name, speed, duration, waypoints, obstacles, period=0.2)
     plant = make_plant(plant_name)
-    without = simulate(sc, _controller(kind, sc, plant, path_lookahead=False), plant)
+    without = simulate(sc, _controller(kind, sc, plant, name, path_lookahead=False), plant)
     assert without.collided, "the hard member is no longer hard: pick another layout"
-    res = simulate(sc, _controller(kind, sc, plant), plant)
+    res = simulate(sc, _controller(kind, sc, plant, name), plant)
     assert not res.collided and res.arrived, res.message
     assert float(np.min(res.clearance_m)) > 0.0
     # the rule, not chance: the ship left a segment before its switch point
-    seg, switch = res.info["segment"], _controller(kind, sc, plant).guidance.switch_radius_m
+    seg, switch = res.info["segment"], _controller(kind, sc, plant, name).guidance.switch_radius_m
     early = []
     for j in np.flatnonzero(np.diff(seg)) + 1:
         k = int(seg[j]) - 1
@@ -128,3 +134,7 @@ def test_the_look_ahead_switch_never_acts_on_a_single_leg_or_without_obstacles()
     a = simulate(free, make_controller("vf-smc", None), plant)
     b = simulate(free, make_controller("vf-smc", None, path_lookahead=False), plant)
     assert np.array_equal(a.states, b.states)
+    for scen in (sc, free):
+        a = simulate(scen, make_controller("los-smc-vo", None), plant)
+        b = simulate(scen, make_controller("los-smc-vo", None, path_lookahead=False), plant)
+        assert np.array_equal(a.states, b.states)

@@ -4,6 +4,7 @@ every state, info series and metric to 1e-9 (tests/test_batched.py's check)."""
 import math
 
 import numpy as np
+import pytest
 
 from shipgnc.controllers.design import design
 from test_batched import check_batch, circle, rect, scenario
@@ -62,3 +63,37 @@ def test_batched_look_ahead_on_mixed_batches_with_single_leg_runs():
         scenario("straight", [circle(25.0, 0.5, 1.5)], y0=0.0, duration_s=90.0, plant="nomoto",
                  waypoints=((0.0, 0.0), (60.0, 0.0)))]
     check_batch(scs, "vf-smc")
+
+
+def test_batched_look_ahead_switch_of_los_smc_vo_equals_simulate():
+    """los-smc-vo shares the switch (controllers/path_lookahead.py): its batched twin calls the
+    scalar method with the run's LOS integral state, and resets that state when the switch moves
+    to the next leg. Constant and cross-track look-ahead, an integral gain (ILOS with the field),
+    the designed parameters, and the switch off."""
+    scs = drawn_turns(11, 6)
+    designed = design("tanker-model", "los-smc-vo")["parameters"]
+    params = [{}, {"path_lookahead": False}, designed, {"integral_gain": 0.1},
+              {"lookahead": "cross-track", "switch_radius_m": 3.0}, {**designed, "integral_gain": 0.05}]
+    results = check_batch(scs, "los-smc-vo", params)
+    switched_early = 0
+    for sc, p, res in zip(scs, params, results):
+        seg = res.info["segment"]
+        for j in np.flatnonzero(np.diff(seg)) + 1:
+            k = int(seg[j]) - 1
+            _, s, _ = sc.path.cross_track(res.states[j - 1, 0], res.states[j - 1, 1], k)
+            early = s < sc.path.segment(k)[3] - p.get("switch_radius_m", 0.0) - 1.0
+            switched_early += early
+            if early:
+                assert p.get("path_lookahead", True)
+            if p.get("integral_gain", 0.0) > 0.0:
+                # a new leg starts its integral state afresh, also after an early switch: the
+                # recorded state is one Euler step from 0 (Borhaug et al. 2008, y_int(0) = 0)
+                ye, dl = res.info["y_e"][j], res.info["lookahead_m"][j]
+                dt = sc.simulation.control_period_s
+                assert res.info["y_int"][j] == pytest.approx(dt * dl * ye / (ye * ye + dl * dl), abs=1e-12)
+        if p.get("path_lookahead", True) is False:
+            assert not any(
+                sc.path.cross_track(res.states[j - 1, 0], res.states[j - 1, 1], int(seg[j]) - 1)[1]
+                < sc.path.segment(int(seg[j]) - 1)[3] - p.get("switch_radius_m", 0.0) - 1.0
+                for j in np.flatnonzero(np.diff(seg)) + 1)
+    assert switched_early >= 1
