@@ -34,6 +34,10 @@ takes the arctangent of a vector. We keep the paper's intent (documented in docs
 * The side is latched once an obstacle's correction becomes noticeable (A G > 0.05 rad) and kept
   while its risk lasts (released when f_i = 0): a ship that passes close to the tie direction
   must not flip-flop between sides.
+* Course hold (ours, COLREG Rule 8): while the reach rule acts for a target ship the own ship
+  stands on for (crossing stand-on, overtaken), the desired course is not turned back towards
+  the path until the target is released; following the cone edge of a converging target turned
+  the ship back into it (:meth:`ObstacleField._hold_for_ships`, docs/ENCOUNTERS.md).
 
 Eq. (18) as printed has ``-cos(2 gamma_o)`` in b, which couples x and y even for an unrotated
 obstacle (b = -1/(4 sigma_x^2) at gamma_o = 0); the standard rotated Gaussian has sin(2 gamma_o)
@@ -52,6 +56,7 @@ from typing import Any, Mapping
 
 from shipgnc.core.avoidance import AvoidanceSettings
 from shipgnc.controllers.colreg import SITUATION_CODES, ColregPolicy
+from shipgnc.core.encounters import STAND_ON_SITUATIONS
 from shipgnc.controllers.velocity_obstacle import (cone_edges, in_cone, local_domain,
                                                   local_polygon_domain,
                                                   nearest_admissible_course, time_to_enter)
@@ -183,6 +188,9 @@ class ObstacleField:
         self.sides: list[float | None] = [None] * len(self.obstacles)
         self.reach_side: float | None = None
         self.engaged: list[float | None] = [None] * len(self.obstacles)
+        # the desired course (rad) held while the reach rule acts for a target ship (Rule 8)
+        self.held_course: float | None = None
+        self.held_side = 0.0
 
     def _placed(self, i: int, t: float):
         """(ConfP, Gaussian coefficients, centre, velocity) of obstacle i at time t."""
@@ -216,6 +224,28 @@ class ObstacleField:
             if self.reach_side is None:
                 self.reach_side = dec.side
         return f
+
+    def _hold_for_ships(self, chi_v: float, total: float) -> float:
+        """The correction after the course hold (ours, Rule 8(a), (d)): while the reach rule is
+        engaged with a target ship, the desired course chi_v + total is never turned back
+        towards the path, only further to the reach side, until the ship is released (no longer
+        ahead in the relative velocity). A ship that followed the moving cone edge turned back
+        onto a converging overtaker as the edge swept towards it (docs/ENCOUNTERS.md)."""
+        latched = self.colreg.latched
+        if not any(e is not None and o.shape == "ship" and o.is_moving and latched.get(i) in STAND_ON_SITUATIONS
+                   for i, (e, o) in enumerate(zip(self.engaged, self.obstacles))):
+            self.held_course = None
+            return total
+        course = chi_v + total
+        if self.held_course is None:
+            if total == 0.0:
+                return total
+            self.held_course, self.held_side = course, (1.0 if total > 0.0 else -1.0)
+            return total
+        if self.held_side * math.remainder(course - self.held_course, math.tau) < 0.0:
+            return math.remainder(self.held_course - chi_v, math.tau)
+        self.held_course = course
+        return total
 
     def reaches_ahead(self, x: float, y: float, chi_v: float, chi_next: float, U: float, t: float,
                       leg: tuple[float, float, float, float]) -> bool:
@@ -335,8 +365,10 @@ class ObstacleField:
             turn = off + side * st.escape_margin_rad if off != 0.0 else 0.0
             if abs(turn) > abs(total) or total * turn < 0.0 or off != 0.0:
                 total = turn
+            total = self._hold_for_ships(chi_v, total)
         else:
             self.reach_side = None
+            self.held_course = None
         info["reach"] = 1.0 if urgent else 0.0
         info["psi_r"] = total
         return total, near

@@ -195,3 +195,65 @@ def test_an_overtaking_ship_passes_on_the_side_the_target_drifts_away_from():
         pol = ColregPolicy(L)
         d = pol.decide(0, (0, 0), 0.0, 0.5, (10 * L, east_L * L), math.radians(course_deg), 0.25, L)
         assert d.situation == OVERTAKING and d.side == side and d.act, (course_deg, d)
+
+
+# Drawn overtaken encounters on paper-tanker (/work/scratch/colreg17, the class of
+# docs/ENCOUNTERS.md): a target from the port quarter, 1.30-1.38 times the own speed, converging
+# by 12.5-14.7 deg on a collision point 26-38 L ahead. Each collided for vf-smc (factory and
+# designed) and los-smc-vo before the course hold: (target speed m/s, centre m, heading deg,
+# path end m, duration s)
+OVERTAKEN_HARD = [(0.65, [-26.233, -26.792], 12.53, 157.018, 565.3),
+                  (0.6915, [-33.758, -34.236], 14.468, 159.454, 574.0),
+                  (0.6672, [-19.981, -21.696], 14.703, 127.646, 459.5)]
+
+
+def _overtaken(case):
+    from shipgnc.core.scenario import parse_scenario
+    speed, centre, heading, end, duration = case
+    return parse_scenario({"name": "overtaken", "duration_s": duration, "ship": {"model": "paper-tanker"},
+                           "initial": {"position_m": [0, 0], "heading_deg": 0, "speed_mps": 0.5},
+                           "path": {"waypoints_m": [[0, 0], [end, 0]], "speed_mps": 0.5},
+                           "obstacles": [{"shape": "ship", "length_m": L, "beam_m": 0.43, "speed_mps": speed,
+                                          "center_m": centre, "heading_deg": heading}]})
+
+
+@pytest.mark.parametrize("case", OVERTAKEN_HARD, ids=["a", "b", "c"])
+def test_an_overtaken_ship_holds_its_avoiding_course_until_the_overtaker_is_past(case, monkeypatch):
+    """Once the reach rule acts for a stand-on target, the desired course is not turned back
+    towards the path until the target is no longer ahead (ours, Rule 8(a), (d);
+    ObstacleField._hold_for_ships). Without the hold, the ship followed the cone edge as the
+    overtaker's ConfP swept towards it and turned back into it."""
+    import numpy as np
+    from shipgnc.controllers.design import make_designed_controller
+    from shipgnc.controllers.obstacle_field import ObstacleField
+    sc = _overtaken(case)
+    for make in (lambda: make_controller("vf-smc", sc), lambda: make_designed_controller("vf-smc", sc),
+                 lambda: make_controller("los-smc-vo", sc)):
+        r = simulate(sc, make())
+        assert r.arrived and not r.collided, r.message
+        summary = encounter_summary(r)["encounters"][0]
+        assert summary["situation"] == OVERTAKEN
+        assert summary["min_distance_L"] > 1.0, summary   # Rule 8/16's 1 L
+        assert float(np.min(r.clearance_m)) > 0.0
+    with monkeypatch.context() as m:
+        m.setattr(ObstacleField, "_hold_for_ships", lambda self, chi_v, total: total)
+        assert simulate(sc, make_controller("vf-smc", sc)).collided, "the hard member is no longer hard"
+
+
+def test_the_course_hold_acts_for_stand_on_targets_only_and_ends_with_the_engagement():
+    """_hold_for_ships by hand: the first correction fixes the side and the course; a later
+    correction that would turn back towards the path is replaced by the held course, one that
+    turns further is taken and held; a give-way target (overtaking) or a released engagement
+    holds nothing."""
+    from shipgnc.controllers.obstacle_field import AvoidanceSettings, ObstacleField
+    sc = _overtaken(OVERTAKEN_HARD[0])
+    field = ObstacleField(sc.obstacles, AvoidanceSettings.from_mapping({}), L, 0.43)
+    field.engaged[0], field.colreg.latched[0] = -1.0, OVERTAKEN
+    assert field._hold_for_ships(0.0, -0.4) == -0.4                 # port, held at -0.4 rad
+    assert field._hold_for_ships(0.1, -0.2) == pytest.approx(-0.5)  # would turn back: held
+    assert field._hold_for_ships(0.1, -0.8) == -0.8                 # further to port: taken
+    assert field._hold_for_ships(0.0, 0.0) == pytest.approx(-0.7)   # no admissible course: held
+    field.engaged[0] = None                                         # released
+    assert field._hold_for_ships(0.0, 0.1) == 0.1 and field.held_course is None
+    field.engaged[0], field.colreg.latched[0] = 1.0, OVERTAKING
+    assert field._hold_for_ships(0.0, 0.4) == 0.4 and field._hold_for_ships(0.0, 0.1) == 0.1
