@@ -35,8 +35,8 @@ takes the arctangent of a vector. We keep the paper's intent (documented in docs
   while its risk lasts (released when f_i = 0): a ship that passes close to the tie direction
   must not flip-flop between sides.
 * Course hold (ours, COLREG Rule 8): while the reach rule acts for a target ship the own ship
-  stands on for (crossing stand-on, overtaken), the desired course is not turned back towards
-  the path until the target is released; following the cone edge of a converging target turned
+  stands on for (crossing stand-on, overtaken) and the range to it closes, the desired course
+  is not turned back towards the path; following the cone edge of a converging target turned
   the ship back into it (:meth:`ObstacleField._hold_for_ships`, docs/ENCOUNTERS.md).
 
 Eq. (18) as printed has ``-cos(2 gamma_o)`` in b, which couples x and y even for an unrotated
@@ -225,14 +225,21 @@ class ObstacleField:
                 self.reach_side = dec.side
         return f
 
-    def _hold_for_ships(self, chi_v: float, total: float) -> float:
+    def _hold_for_ships(self, chi_v: float, total: float, x: float, y: float, vx: float, vy: float,
+                        placed) -> float:
         """The correction after the course hold (ours, Rule 8(a), (d)): while the reach rule is
-        engaged with a target ship, the desired course chi_v + total is never turned back
-        towards the path, only further to the reach side, until the ship is released (no longer
-        ahead in the relative velocity). A ship that followed the moving cone edge turned back
-        onto a converging overtaker as the edge swept towards it (docs/ENCOUNTERS.md)."""
+        engaged with a target ship the own ship stands on for and the range to it is closing,
+        the desired course chi_v + total is never turned back towards the path, only further to
+        the side it started on. A ship that followed the moving cone edge turned back onto a
+        converging overtaker as the edge swept towards it (docs/ENCOUNTERS.md).
+
+        ``x, y``: own position (m); ``vx, vy``: own velocity over ground (m/s); ``placed``:
+        :meth:`at` of this step (the targets' centres and velocities).
+        """
         latched = self.colreg.latched
         if not any(e is not None and o.shape == "ship" and o.is_moving and latched.get(i) in STAND_ON_SITUATIONS
+                   and (placed[i][2][0] - x) * (placed[i][3][0] - vx) + (placed[i][2][1] - y) * (placed[i][3][1] - vy)
+                   < 0.0
                    for i, (e, o) in enumerate(zip(self.engaged, self.obstacles))):
             self.held_course = None
             return total
@@ -365,7 +372,7 @@ class ObstacleField:
             turn = off + side * st.escape_margin_rad if off != 0.0 else 0.0
             if abs(turn) > abs(total) or total * turn < 0.0 or off != 0.0:
                 total = turn
-            total = self._hold_for_ships(chi_v, total)
+            total = self._hold_for_ships(chi_v, total, x, y, vx, vy, placed)
         else:
             self.reach_side = None
             self.held_course = None

@@ -236,24 +236,32 @@ def test_an_overtaken_ship_holds_its_avoiding_course_until_the_overtaker_is_past
         assert summary["min_distance_L"] > 1.0, summary   # Rule 8/16's 1 L
         assert float(np.min(r.clearance_m)) > 0.0
     with monkeypatch.context() as m:
-        m.setattr(ObstacleField, "_hold_for_ships", lambda self, chi_v, total: total)
+        m.setattr(ObstacleField, "_hold_for_ships", lambda self, chi_v, total, *args: total)
         assert simulate(sc, make_controller("vf-smc", sc)).collided, "the hard member is no longer hard"
 
 
-def test_the_course_hold_acts_for_stand_on_targets_only_and_ends_with_the_engagement():
-    """_hold_for_ships by hand: the first correction fixes the side and the course; a later
-    correction that would turn back towards the path is replaced by the held course, one that
-    turns further is taken and held; a give-way target (overtaking) or a released engagement
+def test_the_course_hold_acts_for_closing_stand_on_targets_only():
+    """_hold_for_ships by hand, own ship at the origin heading north at 0.5 m/s, the target on
+    its port quarter: the first correction fixes the side and the course; a later correction
+    that would turn back towards the path is replaced by the held course, one that turns further
+    is taken and held; an opening range, a released engagement or a give-way target (overtaking)
     holds nothing."""
     from shipgnc.controllers.obstacle_field import AvoidanceSettings, ObstacleField
     sc = _overtaken(OVERTAKEN_HARD[0])
     field = ObstacleField(sc.obstacles, AvoidanceSettings.from_mapping({}), L, 0.43)
     field.engaged[0], field.colreg.latched[0] = -1.0, OVERTAKEN
-    assert field._hold_for_ships(0.0, -0.4) == -0.4                 # port, held at -0.4 rad
-    assert field._hold_for_ships(0.1, -0.2) == pytest.approx(-0.5)  # would turn back: held
-    assert field._hold_for_ships(0.1, -0.8) == -0.8                 # further to port: taken
-    assert field._hold_for_ships(0.0, 0.0) == pytest.approx(-0.7)   # no admissible course: held
-    field.engaged[0] = None                                         # released
-    assert field._hold_for_ships(0.0, 0.1) == 0.1 and field.held_course is None
+    closing = [(None, None, (-5.0, -5.0), (0.65, 0.1))]    # (ConfP, Gaussian, centre m, velocity m/s)
+    opening = [(None, None, (-5.0, -5.0), (-0.5, -0.1))]
+
+    def hold(chi_v, total, placed=closing):
+        return field._hold_for_ships(chi_v, total, 0.0, 0.0, 0.5, 0.0, placed)
+    assert hold(0.0, -0.4) == -0.4                 # port, held at -0.4 rad
+    assert hold(0.1, -0.2) == pytest.approx(-0.5)  # would turn back: held
+    assert hold(0.1, -0.8) == -0.8                 # further to port: taken
+    assert hold(0.0, 0.0) == pytest.approx(-0.7)   # no admissible course (no offset): held
+    assert hold(0.0, 0.1, opening) == 0.1 and field.held_course is None   # the range opens
+    assert hold(0.0, -0.3) == -0.3 and hold(0.0, 0.1) == pytest.approx(-0.3)
+    field.engaged[0] = None                        # released by the reach rule
+    assert hold(0.0, 0.1) == 0.1 and field.held_course is None
     field.engaged[0], field.colreg.latched[0] = 1.0, OVERTAKING
-    assert field._hold_for_ships(0.0, 0.4) == 0.4 and field._hold_for_ships(0.0, 0.1) == 0.1
+    assert hold(0.0, 0.4) == 0.4 and hold(0.0, 0.1) == 0.1
