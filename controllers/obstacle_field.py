@@ -234,7 +234,8 @@ class ObstacleField:
         converging overtaker as the edge swept towards it (docs/ENCOUNTERS.md).
 
         ``x, y``: own position (m); ``vx, vy``: own velocity over ground (m/s); ``placed``:
-        :meth:`at` of this step (the targets' centres and velocities).
+        :meth:`at` of this step (the targets' centres, and the velocities the VO uses: the
+        targets' own with the default ``vo_velocity = "relative"``, zero otherwise).
         """
         latched = self.colreg.latched
         if not any(e is not None and o.shape == "ship" and o.is_moving and latched.get(i) in STAND_ON_SITUATIONS
