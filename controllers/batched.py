@@ -263,14 +263,11 @@ class BatchedSMCStack:
         x, y = obs["x"], obs["y"]
         ye, gamma, k = self._track(x, y)
         if self.is_los:
+            if self.look_rows.size:   # as LOSGuidance.__call__: on leg k, whose integral is 0 if it is new
+                ye, gamma, k = self._lookahead(t, obs, ye, gamma, k, np.where(k != self.segment, 0.0, self.y_int))
             new_leg = k != self.segment
             self.segment = k
             self.y_int = np.where(new_leg, 0.0, self.y_int)
-            if self.look_rows.size:   # as LOSGuidance.__call__: after the reset, and a switch resets again
-                ye, gamma, k = self._lookahead(t, obs, ye, gamma, k, self.y_int)
-                new_leg = k != self.segment
-                self.segment = k
-                self.y_int = np.where(new_leg, 0.0, self.y_int)
             delta = np.where(self.cross_mode,
                              (self.d_max - self.d_min) * np.exp(-self.k_delta * ye * ye) + self.d_min,
                              self.lookahead)

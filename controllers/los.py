@@ -140,12 +140,11 @@ class LOSGuidance(PathLookahead):
 
     def __call__(self, t, obs):
         y_e, gamma_p, k = self.tracker.update(obs.x, obs.y)
+        if self.path_lookahead and self.field is not None:   # on leg k, whose integral is 0 if it is new
+            y_e, gamma_p, k = self._lookahead_switch(t, obs, y_e, gamma_p, k,
+                                                     self.y_int if k == self.segment else 0.0)
         if k != self.segment:  # a new leg: its offset has nothing to do with the last one's
             self.segment, self.y_int = k, 0.0
-        if self.path_lookahead and self.field is not None:
-            y_e, gamma_p, k = self._lookahead_switch(t, obs, y_e, gamma_p, k, self.y_int)
-            if k != self.segment:
-                self.segment, self.y_int = k, 0.0
         delta = self.lookahead_at(y_e)
         y_eff = y_e + self.sigma * self.y_int
         chi_v = los_heading(gamma_p, y_eff, delta)
