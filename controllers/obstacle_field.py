@@ -238,10 +238,16 @@ class ObstacleField:
         targets' own with the default ``vo_velocity = "relative"``, zero otherwise).
         """
         latched = self.colreg.latched
-        if not any(e is not None and o.shape == "ship" and o.is_moving and latched.get(i) in STAND_ON_SITUATIONS
-                   and (placed[i][2][0] - x) * (placed[i][3][0] - vx) + (placed[i][2][1] - y) * (placed[i][3][1] - vy)
-                   < 0.0
-                   for i, (e, o) in enumerate(zip(self.engaged, self.obstacles))):
+        for i, (e, o) in enumerate(zip(self.engaged, self.obstacles)):
+            if e is None or o.shape != "ship" or not o.is_moving or latched.get(i) not in STAND_ON_SITUATIONS:
+                continue
+            (cx, cy), (ox, oy) = placed[i][2], placed[i][3]
+            # the range closes: the relative velocity points at the target. This is the
+            # negation of the engagement's release test in __call__, so for a target engaged
+            # before this step it holds whenever the target is still engaged
+            if (cx - x) * (vx - ox) + (cy - y) * (vy - oy) > 0.0:
+                break
+        else:
             self.held_course = None
             return total
         course = chi_v + total
