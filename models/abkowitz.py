@@ -149,6 +149,18 @@ class AbkowitzPlant(SurgeSwayYawObservation, SymbolicPlant):
 
     name = "tanker-model"
     state_names = ("x", "y", "psi", "u", "v", "r", "delta", "n")
+    #: documented ranges of the outline (checked by ``__post_init__`` and campaign plant_params)
+    PARAM_RANGES = {"outline_length_m": (0.0, 1000.0, "open"), "outline_beam_m": (0.0, 200.0, "open")}
+
+    def __post_init__(self) -> None:
+        for key, (lo, hi, _) in self.PARAM_RANGES.items():
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                    not (math.isfinite(value) and lo < value <= hi):
+                raise ValueError(f"{key}: expected a finite number in ({lo:g}, {hi:g}], got {value!r}")
+        if not isinstance(self.hull, HullParticulars):
+            raise ValueError(f"hull: expected HullParticulars, got {type(self.hull).__name__}")
+        self.hull.check("hull")
 
     @property
     def hull_length_m(self) -> float:

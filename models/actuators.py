@@ -50,6 +50,11 @@ class ActuatorLimits:
     propeller_min_rps: float = 0.0
     propeller_time_constant_s: float = 0.5
 
+    #: documented ranges (checked where a table of these fields is read: campaign plant_params)
+    PARAM_RANGES = {"rudder_max_rad": (0.0, math.pi / 2, "open"), "rudder_rate_max_rad_s": (0.0, 100.0, "open"),
+                    "rudder_time_constant_s": (1e-3, 1e4), "propeller_max_rps": (0.0, 1e3, "open"),
+                    "propeller_min_rps": (0.0, 1e3), "propeller_time_constant_s": (1e-3, 1e4)}
+
     def __post_init__(self) -> None:
         for name in ("rudder_max_rad", "rudder_rate_max_rad_s", "rudder_time_constant_s",
                      "propeller_max_rps", "propeller_time_constant_s"):

@@ -45,6 +45,13 @@ class EssoOsakaCoefficients:
     eta3: float = 0.0309e-5
     CR: float = 0.00226
 
+    #: documented ranges (checked where a table of these fields is read: campaign plant_params):
+    #: prime-system coefficients are O(1e-2); the four mass terms divide eqs. (26)-(27)
+    PARAM_RANGES = {**{name: (-10.0, 10.0) for name in (
+        "Xvr_plus_m", "Yv", "Yr", "Nv", "Nr", "Ydelta", "Ndelta", "Y0", "N0", "Yrrv", "Nrrv", "Yeee", "Neee",
+        "Xvv", "Xrr", "Xee", "Xvvrr", "eta1", "eta2", "eta3", "CR")},
+        **{name: (0.0, 10.0, "open") for name in ("m", "m_minus_Xudot", "m_minus_Yvdot", "Iz_minus_Nrdot")}}
+
     @classmethod
     def names(cls) -> tuple[str, ...]:
         return tuple(f.name for f in fields(cls))
@@ -89,6 +96,26 @@ class HullParticulars:
     rudder_flow_factor_k: float = 0.95
     rho_kg_m3: float = 1025.0
     scale: float = 1.0
+
+    #: documented ranges (checked by :meth:`check` and where a table of these fields is read)
+    PARAM_RANGES = {"length_m": (0.0, 1000.0, "open"), "beam_m": (0.0, 200.0, "open"),
+                    "draft_m": (0.0, 100.0, "open"), "xG_m": (-500.0, 500.0),
+                    "rudder_area_m2": (0.0, 1e4, "open"), "propeller_diameter_m": (0.0, 50.0, "open"),
+                    "wake_fraction": (0.0, 0.95), "thrust_coefficient_KT": (0.0, 5.0, "open"),
+                    "rudder_flow_factor_k": (0.0, 5.0), "rho_kg_m3": (0.0, 2000.0, "open"),
+                    "scale": (0.0, 1e6, "open")}
+
+    def check(self, where: str = "hull") -> None:
+        """ValueError naming ``where.FIELD`` unless every particular is a finite number in its
+        :attr:`PARAM_RANGES` (the plant divides by length, draft, rudder area, diameter)."""
+        for name, rng in self.PARAM_RANGES.items():
+            value = getattr(self, name)
+            lo, hi = rng[0], rng[1]
+            ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) \
+                and lo <= value <= hi and not (len(rng) > 2 and value == lo)
+            if not ok:
+                left = "(" if len(rng) > 2 else "["
+                raise ValueError(f"{where}.{name}: expected a finite number in {left}{lo:g}, {hi:g}], got {value!r}")
 
     @property
     def xG_nd(self) -> float:

@@ -57,6 +57,11 @@ class NomotoParams:
     n1: float = 1.0
     b0_rad_s: float = 0.0
 
+    #: documented ranges (checked where a table of these fields is read: campaign plant_params,
+    #: a controller's design model); K_per_s != 0 is checked by ``__post_init__``
+    PARAM_RANGES = {"T_s": (0.0, 1e4, "open"), "K_per_s": (-100.0, 100.0), "n3_s2_per_rad2": (0.0, 1e6),
+                    "n1": (-100.0, 100.0), "b0_rad_s": (-10.0, 10.0)}
+
     def __post_init__(self) -> None:
         for name in ("T_s", "K_per_s", "n3_s2_per_rad2", "n1", "b0_rad_s"):
             if not math.isfinite(getattr(self, name)):
@@ -138,6 +143,9 @@ class NomotoPlant(SymbolicPlant):
 
     name = "nomoto"
     state_names = ("x", "y", "psi", "u", "r", "delta", "n")
+    #: documented ranges (checked where a table of these fields is read: campaign plant_params)
+    PARAM_RANGES = {"length_m": (0.0, 1000.0, "open"), "beam_m": (0.0, 200.0, "open"),
+                    "speed_per_rps": (0.0, 100.0, "open"), "surge_time_constant_s": (1e-3, 1e4)}
 
     def __post_init__(self) -> None:
         for key in ("length_m", "beam_m", "speed_per_rps", "surge_time_constant_s"):

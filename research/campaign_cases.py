@@ -115,26 +115,23 @@ def scenario_mapping(scenario) -> dict:
     return scenario.to_dict()
 
 
+#: plant fields a campaign may not set: (field, reason)
+_PLANT_REFUSED = {"current_ned_mps": "not a plant parameter here: the current belongs to the scenario "
+                                     "(scenario.ship.current_ned_mps, whose speed the scenario limits)"}
+
+
 @functools.lru_cache(maxsize=256)
 def _plant(name: str, params_json: str, current: tuple):
+    from shipgnc.core.params import checked_fields
     from shipgnc.core.registry import make_plant
-    plant_params = json.loads(params_json)
     defaults = make_plant(name)
-    kwargs: dict[str, Any] = {"current_ned_mps": current}
-    names = {f.name for f in fields(defaults)}
-    for key, value in plant_params.items():
-        if key not in names:
-            raise ValueError(f"plant_params.{key}: not a field of {name}; allowed: {sorted(names)}")
-        base = getattr(defaults, key)
-        if isinstance(value, Mapping) and is_dataclass(base):
-            try:
-                value = replace(base, **value)
-            except TypeError as exc:
-                raise ValueError(f"plant_params.{key}: {exc}") from None
-        elif isinstance(value, list):
-            value = tuple(value)
-        kwargs[key] = value
-    return make_plant(name, **kwargs)
+    # every field checked by its type hint and documented range (PARAM_RANGES), nested tables
+    # replacing fields of the default's value (shipgnc.core.params.checked_fields)
+    kwargs = checked_fields(defaults, json.loads(params_json), "plant_params", refused=_PLANT_REFUSED)
+    try:
+        return make_plant(name, current_ned_mps=current, **kwargs)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"plant_params: {name}: {exc}") from None
 
 
 def build_plant(name: str, plant_params: Mapping[str, Any], current_ned_mps=(0.0, 0.0)):
@@ -370,7 +367,7 @@ def validate_cases(cases: Sequence[Case], source: str = "<campaign>") -> list[st
     problem is a ValueError naming the case, its labels and the field.
     """
     from shipgnc.core.registry import make_controller
-    from shipgnc.core.scenario import parse_scenario
+    from shipgnc.core.scenario import check_start_clear, parse_scenario
     ids, seen, ctrl_ok, plant_ok = [], {}, set(), set()
     for i, case in enumerate(cases):
         where = f"{source}: case {i}" + (f" ({_canonical(dict(case.labels))})" if case.labels else "")
@@ -380,6 +377,9 @@ def validate_cases(cases: Sequence[Case], source: str = "<campaign>") -> list[st
             if key not in plant_ok:
                 build_plant(scenario.plant, case.plant_params, scenario.current_ned_mps)
                 plant_ok.add(key)
+            if case.plant_params:   # parse_scenario checked the start against the default hull
+                check_start_clear(scenario, build_plant(scenario.plant, case.plant_params, scenario.current_ned_mps),
+                                  why=" of these plant_params")
             ckey = (case.controller, _canonical(dict(case.params)), _canonical(scenario.controller_params))
             if ckey not in ctrl_ok:
                 make_controller(case.controller, scenario, **dict(case.params))

@@ -13,9 +13,10 @@ import pandas as pd
 import pytest
 
 from shipgnc.core.registry import register_controller, unregister
-from shipgnc.research.campaigns import (ResultStore, expand_spec, make_case, read_results, run_campaign,
+from shipgnc.research.campaigns import (ResultStore, build_plant, expand_spec, make_case, read_results, run_campaign,
                                         run_to_directory, validate_cases)
 from shipgnc.research.cli import main
+from tests.hostile import check_invariant
 
 SHIPGNC = [sys.executable, "-m", "shipgnc.research.cli"]
 
@@ -290,3 +291,42 @@ def test_a_case_that_kills_its_worker_is_a_failure_row_and_the_campaign_goes_on(
     dead = frame[frame["status"] == "error"]
     assert len(dead) == 2 and dead["message"].str.contains("worker process died").all(), frame[["status", "message"]]
     assert (frame.loc[frame["status"] != "error", "status"] == "timeout").all()
+
+
+# --- plant parameters of a spec (fuzz report F1) ------------------------------------------------
+NOMOTO = BASE + '[overrides]\n"scenario.ship.model" = "nomoto"\n'
+
+
+@pytest.mark.parametrize("text, field", [
+    (NOMOTO + "[plant_params]\ncurrent_ned_mps = [1e9, 0.0]\n", "plant_params.current_ned_mps: not a plant parameter"),
+    (BASE + '[sweep]\n"plant.current_ned_mps" = [[0.0, 0.0]]\n', "plant_params.current_ned_mps"),
+    (BASE + '[plant_params]\noutline_length_m = "x"\n', "plant_params.outline_length_m: expected a number in (0, "),
+    (BASE + "[plant_params]\noutline_length_m = -2.0\n", "plant_params.outline_length_m: -2.0 out of range"),
+    (BASE + "[plant_params]\noutline_length_m = 1e308\n", "plant_params.outline_length_m"),
+    (BASE + "[plant_params]\nhull = {length_m = 0.0}\n", "plant_params.hull.length_m"),
+    (BASE + "[plant_params]\ncoefficients = {m = 0.0}\n", "plant_params.coefficients.m"),
+    (BASE + '[plant_params]\nactuators = {rudder_max_rad = "big"}\n', "plant_params.actuators.rudder_max_rad"),
+    (NOMOTO + '[plant_params]\nlength_m = "2.58"\n', "plant_params.length_m: expected a number in (0, "),
+    (NOMOTO + "[plant_params]\nlength_m = [2.58]\n", "plant_params.length_m"),
+    (NOMOTO + "[plant_params]\nparams = 5.0\n", "plant_params.params: expected a table of NomotoParams"),
+    (NOMOTO + '[plant_params]\nparams = {K_per_s = "0.1"}\n', "plant_params.params.K_per_s: expected a number in [-100"),
+    (NOMOTO + "[plant_params]\nparams = {T_s = 1e308}\n", "plant_params.params.T_s"),
+    # a bad third sweep case is refused before the first run, with the case and the field
+    (BASE + '[sweep]\n"plant.hull.length_m" = [2.58, 3.0, 0.0]\n', "case 2"),
+    (BASE + '[sweep]\n"plant.outline_length_m" = [2.58, 2.58, -100.0]\n', "plant_params.outline_length_m"),
+    # a longer hull from plant_params that starts inside an obstacle
+    ('scenario = "paper-a"\n[plant_params]\noutline_length_m = 500.0\n', "starts inside"),
+])
+def test_bad_plant_params_exit_2_naming_the_field_before_any_run(tmp_path, text, field):
+    out = tmp_path / "never"
+    code, _, err = check_invariant(["campaign", _spec(tmp_path, text), "--out", str(out), "--no-progress"],
+                                   tmp_path, out, {})
+    assert code == 2 and field in err, err
+    assert not out.exists()   # nothing written, no run made
+
+
+def test_good_plant_params_keep_the_other_fields_of_the_default():
+    plant = build_plant("tanker-model", {"hull": {"beam_m": 0.5}, "outline_length_m": 3})
+    default = build_plant("tanker-model", {})
+    assert plant.hull.beam_m == 0.5 and plant.hull.length_m == default.hull.length_m
+    assert plant.outline_length_m == 3

@@ -133,3 +133,16 @@ def test_degrees_only_at_the_edge():
     assert sc.to_dict()["initial"]["heading_deg"] == pytest.approx(90.0)
     with pytest.raises(ScenarioError, match="waypoints_m"):
         parse_scenario({**sc.to_dict(), "path": {"waypoints_m": [[0, 0]], "speed_mps": 0.4}})
+
+
+def test_run_plant_override_checks_the_start_against_the_new_hull(tmp_path):
+    """The 6 m gap ahead of a 2.58 m hull is valid; a 325 m hull (--plant esso-osaka-mss) starts
+    inside the obstacle and is refused naming --plant, writing nothing (fuzz report F3)."""
+    from tests.hostile import check_invariant
+    p = tmp_path / "near.toml"
+    p.write_text(GOOD.replace("center_m = [30.0, 0.5]", "center_m = [6.0, -5.0]"))
+    out = tmp_path / "out"
+    code, _, err = check_invariant(["run", str(p), "--plant", "esso-osaka-mss", "--json", "--out", str(out)],
+                                   tmp_path, out, {})
+    assert code == 2 and "initial.position_m" in err and "--plant esso-osaka-mss" in err, err
+    assert not out.exists()

@@ -30,12 +30,14 @@ def prepare(args):
     """Scenario and controller from the arguments (raises ValueError on bad input)."""
     from shipgnc.controllers.design import make_designed_controller
     from shipgnc.core.registry import controller_names, plant_names
-    from shipgnc.core.scenario import load_scenario
+    from shipgnc.core.scenario import check_start_clear, load_scenario
     scenario = load_scenario(args.scenario)
     if args.plant is not None:
         if args.plant not in plant_names():
             raise ValueError(f"--plant: {args.plant!r} unknown; allowed: {', '.join(plant_names())}")
         scenario = scenario.replace(plant=args.plant)
+        # load_scenario checked the start against the scenario's own hull; this one may be larger
+        check_start_clear(scenario, why=f" of --plant {args.plant}")
     if getattr(args, "no_risk", False):
         scenario = scenario.with_avoidance(risk_gate=False)
     if getattr(args, "no_avoidance", False):

@@ -24,7 +24,7 @@ import inspect
 import math
 import types
 import typing
-from dataclasses import MISSING, dataclass, fields, is_dataclass
+from dataclasses import MISSING, dataclass, fields, is_dataclass, replace
 from typing import Any, Callable, Mapping
 
 _NO_DEFAULT = object()
@@ -160,10 +160,22 @@ def _kinds(hint) -> tuple:
 @functools.lru_cache(maxsize=None)
 def _field_params(cls) -> tuple[list[str], tuple]:
     """(init field names, ((field, Param), ...)) of dataclass ``cls``: its type hints resolved once
-    (``typing.get_type_hints`` costs more than the checks themselves; campaigns build thousands)."""
+    (``typing.get_type_hints`` costs more than the checks themselves; campaigns build thousands).
+
+    A dataclass may give the documented range of its numbers as a class attribute
+    ``PARAM_RANGES`` mapping a field name to ``(lo, hi)`` or ``(lo, hi, "open")`` (lower end
+    excluded), as :meth:`ParamSchema.from_callables` takes them."""
     hints = typing.get_type_hints(cls)
-    return ([f.name for f in fields(cls) if f.init],
-            tuple((f, Param(f.name, _kinds(hints.get(f.name, Any)))) for f in fields(cls)))
+    ranges = dict(getattr(cls, "PARAM_RANGES", {}))
+    names = {f.name for f in fields(cls)}
+    if set(ranges) - names:   # a range for a name the class has not is a typo in the class
+        raise TypeError(f"{cls.__name__}.PARAM_RANGES: unknown field(s) {sorted(set(ranges) - names)}")
+    out = []
+    for f in fields(cls):
+        rng = ranges.get(f.name, (None, None))
+        out.append((f, Param(f.name, _kinds(hints.get(f.name, Any)), lo=rng[0], hi=rng[1],
+                             lo_open=len(rng) > 2 and rng[2] == "open", owner=cls.__name__)))
+    return [f.name for f in fields(cls) if f.init], tuple(out)
 
 
 def dataclass_from_mapping(cls, table: Mapping, where: str):
@@ -181,6 +193,44 @@ def dataclass_from_mapping(cls, table: Mapping, where: str):
         values[f.name] = param.check(table[f.name], where)
     try:
         return cls(**values)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{where}: {exc}") from None
+
+
+def checked_fields(base, table: Mapping, where: str, *, refused: Mapping[str, str] | None = None) -> dict:
+    """The fields of ``table`` to replace in dataclass instance ``base``, each checked by its hint
+    and range (``PARAM_RANGES``); ValueError naming ``where.FIELD``.
+
+    A table for a field whose value in ``base`` is itself a dataclass replaces fields of that
+    value (checked the same way, recursively), so ``{"hull": {"length_m": 3.0}}`` keeps the other
+    particulars of ``base.hull``. ``refused`` maps a field that may not be given here to the
+    reason (named in the message). Nothing is constructed: the caller builds the instance.
+    """
+    if not isinstance(table, Mapping):
+        raise ValueError(f"{where}: expected a table of {type(base).__name__} fields, got {short_repr(table)}")
+    allowed, checks = _field_params(type(base))
+    by_name = {f.name: param for f, param in checks}
+    out = {}
+    for key, value in table.items():
+        if refused and key in refused:
+            raise ValueError(f"{where}.{key}: {refused[key]}")
+        if key not in allowed:
+            raise ValueError(f"{where}.{key}: not a field of {type(base).__name__}; allowed: {sorted(allowed)}")
+        current = getattr(base, key)
+        if isinstance(value, Mapping) and is_dataclass(current) and not isinstance(current, type):
+            out[key] = replace_checked(current, value, f"{where}.{key}")
+        else:
+            value = by_name[key].check(value, where)
+            out[key] = tuple(value) if isinstance(value, list) else value   # TOML arrays: tuples
+    return out
+
+
+def replace_checked(base, table: Mapping, where: str):
+    """``dataclasses.replace(base, **table)`` after :func:`checked_fields`; the instance's own
+    checks (``__post_init__``) are ValueErrors naming ``where``."""
+    values = checked_fields(base, table, where)
+    try:
+        return replace(base, **values)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{where}: {exc}") from None
 

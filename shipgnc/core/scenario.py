@@ -378,16 +378,22 @@ def _parse_obstacle(o: Any, i: int) -> Obstacle:
         raise ScenarioError(str(exc)) from None
 
 
-def check_start_clear(scenario: Scenario) -> None:
-    """Refuse a scenario whose hull starts touching an obstacle."""
+def check_start_clear(scenario: Scenario, plant=None, why: str = "") -> None:
+    """Refuse a scenario whose hull starts touching an obstacle.
+
+    ``plant`` is the plant that will run (default: the scenario's, built from its name); ``why``
+    is added to the message (``" with --plant esso-osaka-mss"``) when the hull is not the
+    scenario's own.
+    """
     from shipgnc.core.registry import make_plant
-    plant = make_plant(scenario.plant)
+    if plant is None:
+        plant = make_plant(scenario.plant)
     x, y = scenario.initial_position_m
     for i, obs in enumerate(scenario.obstacles):
         c = float(obs.clearance(np.array([x]), np.array([y]), np.array([scenario.initial_heading_rad]),
                                 plant.hull_length_m, plant.hull_beam_m)[0])
         if c <= 0.0:
-            raise ScenarioError(f"initial.position_m: the hull starts inside obstacles[{i}] "
+            raise ScenarioError(f"initial.position_m: the hull{why} starts inside obstacles[{i}] "
                                 f"(clearance {c:.3f} m); move the start or the obstacle")
 
 
