@@ -23,7 +23,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from shipgnc.core.params import as_float
+from shipgnc.core.params import as_float, short_repr
 
 #: the largest campaign a spec may expand to (runs); larger studies are several specs
 MAX_RUNS = 1_000_000
@@ -286,16 +286,15 @@ def expand_spec(text: str, source: str = "<spec>", *, max_runs: int = MAX_RUNS) 
     Every problem is a ValueError naming ``source`` and the field. The number of runs is known
     and capped at ``max_runs`` before a single case is built.
     """
-    import tomllib
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{source}: invalid TOML: {exc}") from None
+    from shipgnc.core.result import parse_toml
+    data = parse_toml(text, source)   # invalid TOML and deep nesting named by the file
     unknown = set(data) - set(SPEC_KEYS)
     if unknown:
         raise ValueError(f"{source}: unknown key(s) {sorted(unknown)}; allowed: {sorted(SPEC_KEYS)}")
     if "scenario" not in data:
         raise ValueError(f"{source}: scenario: missing (a built-in name, a .toml path or a table)")
+    if "name" in data and not isinstance(data["name"], str):
+        raise ValueError(f"{source}: name: expected a string, got {short_repr(data['name'])}")
     controller = data.get("controller", "vf-smc")
     from shipgnc.core.registry import controller_names
     if controller not in controller_names():
@@ -321,6 +320,10 @@ def expand_spec(text: str, source: str = "<spec>", *, max_runs: int = MAX_RUNS) 
     for key in list(overrides) + list(sweep) + [k for k in mc if k != "runs"]:
         if key.split(".")[0] not in ("scenario", "controller", "plant") or "." not in key:
             raise ValueError(f"{source}: {key!r}: parameter paths start with scenario., controller. or plant.")
+    for key in sweep:
+        if key in mc and key != "runs":
+            raise ValueError(f"{source}: sweep.{key}: also in [monte_carlo]; a path is swept in [sweep] "
+                             f"or drawn in [monte_carlo], not both")
     for key in overrides:
         also = [t for t, table in (("sweep", sweep), ("monte_carlo", mc)) if key in table]
         if also:

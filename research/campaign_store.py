@@ -21,6 +21,7 @@ import fcntl
 import hashlib
 import json
 import os
+import re
 import time
 from pathlib import Path
 from typing import Iterable, Sequence
@@ -87,17 +88,21 @@ class ResultStore:
         The spec the campaign runs (its hash goes into the manifest).
     resume : bool
         Continue the campaign already in ``directory`` (same spec); without it a directory that
-        already holds results is refused.
+        already holds results is refused, and with it a directory without a manifest.
+    run_ids : iterable of str, optional
+        The spec's runs: a stored run of another (a foreign part) is refused when resuming.
     """
 
     def __init__(self, directory, spec_text: str, *, resume: bool = False, n_runs: int = 0,
-                 versions: dict | None = None):
+                 versions: dict | None = None, run_ids: Iterable[str] | None = None):
         self.dir = Path(directory)
         self.parts = self.dir / RESULTS
         self.spec_text, self.hash = spec_text, spec_hash(spec_text)
         self.resume, self.n_runs, self.versions = resume, int(n_runs), dict(versions or {})
+        self.run_ids = None if run_ids is None else frozenset(run_ids)
         self._lock = None
         self._seq = 0
+        self._finished: dict[str, Path] = {}
 
     # --- opening and closing --------------------------------------------------------------
     def open(self) -> "ResultStore":
@@ -179,18 +184,40 @@ class ResultStore:
             if not self.resume:
                 raise StoreError(f"--out: {self.dir} already holds a campaign; add --resume to continue it "
                                  "or choose another directory")
+            try:   # the checks of `shipgnc summarize` (runs a count, spec_sha256 its spec's ...)
+                read_manifest(self.dir)
+            except StoreError as exc:
+                raise StoreError(f"--resume: {exc}") from None
             if old.get("spec_sha256") != self.hash:
                 raise StoreError(f"--resume: {self.dir} holds a campaign of another spec "
                                  f"(sha256 {str(old.get('spec_sha256'))[:12]}..., this spec {self.hash[:12]}...)")
         elif has_parts:
             raise StoreError(f"--out: {self.dir} holds results without a manifest; choose another directory")
+        elif self.resume:
+            raise StoreError(f"--resume: {self.dir} holds no campaign ({MANIFEST} missing): nothing to resume; "
+                             "leave out --resume to start one")
         if os.path.lexists(self.parts) and not self.parts.is_dir():
             raise StoreError(f"--out: {self.parts} exists and is not a directory; choose another directory")
+        # every part checked (name, readable, columns, run_ids of this spec) before anything changes
+        existing = sorted(self.parts.glob("part-*.parquet")) if self.parts.is_dir() else []
+        seqs, self._finished = [], {}
+        for part in existing:
+            match = _PART_NAME.fullmatch(part.name)
+            if match is None:
+                raise StoreError(f"--resume: {part}: not a part name a campaign writes "
+                                 "(part-NNNNNN-PID.parquet); move it away")
+            seqs.append(int(match.group(1)))
+            for rid in _part_run_ids(part):
+                self._finished.setdefault(rid, part)
+        if self.run_ids is not None:
+            foreign = [rid for rid in self._finished if rid not in self.run_ids]
+            if foreign:
+                raise StoreError(f"--resume: {self._finished[foreign[0]]}: holds {len(foreign)} run_id not of this "
+                                 f"spec (e.g. {foreign[0]!r}); parts of another campaign are mixed in")
         self.parts.mkdir(exist_ok=True)
         for stale in self.parts.glob(".part-*"):  # a part being written when a campaign was killed
             stale.unlink(missing_ok=True)
-        existing = sorted(self.parts.glob("part-*.parquet"))
-        self._seq = 1 + max([int(p.name.split("-")[1]) for p in existing] or [0])
+        self._seq = 1 + max(seqs or [0])
         if not manifest.is_file():
             atomic_write_text(manifest, json.dumps({
                 "format": MANIFEST_FORMAT, "spec": self.spec_text, "spec_sha256": self.hash, "runs": self.n_runs,
@@ -212,12 +239,8 @@ class ResultStore:
 
     # --- reading and writing ----------------------------------------------------------------
     def finished_ids(self) -> set[str]:
-        """``run_id`` of every run already stored."""
-        import pyarrow.parquet as pq
-        out: set[str] = set()
-        for part in sorted(self.parts.glob("part-*.parquet")):
-            out.update(pq.read_table(part, columns=["run_id"]).column("run_id").to_pylist())
-        return out
+        """``run_id`` of every run stored when the store was opened (each part checked then)."""
+        return set(self._finished)
 
     def append(self, rows: Sequence[dict]) -> Path | None:
         """Write ``rows`` as one new part (atomically); returns its path."""
@@ -234,6 +257,27 @@ class ResultStore:
 
 #: columns every results part has (a row of campaign_runner: its run_id and its outcome)
 PART_COLUMNS = ("run_id", "status")
+#: the name of a part :meth:`ResultStore.append` writes: sequence number and writer's pid
+_PART_NAME = re.compile(r"part-(\d{6,})-(\d+)\.parquet")
+
+
+def _part_run_ids(part: Path) -> list:
+    """The run_id column of one part; a StoreError naming the part unless it is a readable
+    Parquet file with the :data:`PART_COLUMNS`."""
+    import pyarrow.parquet as pq
+    if not part.is_file():
+        raise StoreError(f"--resume: {part}: not a file (a results part is one Parquet file)")
+    try:
+        names = pq.read_schema(part).names
+        missing = [c for c in PART_COLUMNS if c not in names]
+        if missing:
+            raise StoreError(f"--resume: {part}: not a campaign results part (no column {', '.join(missing)})")
+        return pq.read_table(part, columns=["run_id"]).column("run_id").to_pylist()
+    except StoreError:
+        raise
+    except Exception as exc:   # pyarrow's ArrowInvalid, OSError ...: damaged or not Parquet
+        raise StoreError(f"--resume: {part}: not a readable Parquet part ({type(exc).__name__}); "
+                         "move it away") from None
 
 
 def read_results(directory, columns: Iterable[str] | None = None):
@@ -305,6 +349,8 @@ def read_manifest(directory) -> dict | None:
     spec = data.get("spec")
     if not isinstance(spec, str):
         raise StoreError(f"{path}: spec: expected the campaign's spec text, got {short_repr(spec)}")
+    if "spec_sha256" not in data:
+        raise StoreError(f"{path}: spec_sha256: missing (the SHA-256 of its spec)")
     if data.get("spec_sha256") != spec_hash(spec):
         raise StoreError(f"{path}: spec_sha256: {short_repr(data.get('spec_sha256'))} is not the SHA-256 of "
                          f"its spec ({spec_hash(spec)[:12]}...); the manifest was edited or damaged")

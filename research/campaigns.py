@@ -78,7 +78,7 @@ def run_to_directory(cases, out, spec_text: str, *, backend: str = "sequential",
     t0 = time.perf_counter()
     start_pool_server(backend)            # the pool's fork server loads while the spec is checked
     ids = validate_cases(cases, source)   # everything checked before anything is written or run
-    store = ResultStore(out, spec_text, resume=resume, n_runs=len(ids), versions=package_versions())
+    store = ResultStore(out, spec_text, resume=resume, n_runs=len(ids), versions=package_versions(), run_ids=ids)
     own_dask = (None, None)
     if backend == "dask" and client is None:   # connected before DIR is touched: a bad address writes nothing
         own_dask = open_dask(dask_address, int(workers), dask_processes)

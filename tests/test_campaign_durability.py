@@ -330,3 +330,103 @@ def test_good_plant_params_keep_the_other_fields_of_the_default():
     default = build_plant("tanker-model", {})
     assert plant.hull.beam_m == 0.5 and plant.hull.length_m == default.hull.length_m
     assert plant.outline_length_m == 3
+
+
+@pytest.mark.parametrize("text, field", [
+    # a path both swept and drawn: the draws would replace the swept values unchecked (F2)
+    (BASE + '[sweep]\n"scenario.initial.heading_deg" = [0.0, 1000.0]\n[monte_carlo]\nruns = 4\n'
+     '"scenario.initial.heading_deg" = {uniform = [-10, 10]}\n',
+     "sweep.scenario.initial.heading_deg: also in [monte_carlo]"),
+    # the file named on deep nesting, through the project's TOML parse (F9)
+    (BASE + "x = " + "[" * 5000 + "]" * 5000 + "\n", "s.toml: nested deeper than"),
+    # a name that is not a string (F10)
+    ("name = 5\n" + BASE, "name: expected a string, got 5"),
+])
+def test_spec_shape_errors_exit_2_naming_the_field(tmp_path, text, field):
+    out = tmp_path / "never"
+    code, _, err = check_invariant(["campaign", _spec(tmp_path, text), "--out", str(out), "--no-progress"],
+                                   tmp_path, out, {})
+    assert code == 2 and field in err, err
+    assert not out.exists()
+
+
+def test_an_empty_out_is_refused_not_read_as_no_out(tmp_path):
+    code, out, err = check_invariant(["campaign", _spec(tmp_path, BASE), "--out", "", "--no-progress"],
+                                     tmp_path, None, {})
+    assert code == 2 and "--out" in err and out == "", err
+
+
+# --- --resume on a directory that cannot be continued (fuzz report F5, F6, F7) -------------------
+def _stored_campaign(tmp_path, text=BASE):
+    """A campaign directory as `shipgnc campaign` leaves it (manifest, one part with the spec's
+    runs), without running anything; returns (spec path, directory, one row)."""
+    spec = _spec(tmp_path, text)
+    ids = validate_cases(expand_spec(text))
+    d = tmp_path / "camp"
+    row = {"run_id": ids[0], "status": "arrived", "controller": "vf-smc", "success": True, "arrived": True,
+           "collided": False}
+    with ResultStore(d, text, n_runs=len(ids)) as store:
+        store.append([row])
+    return spec, d, row
+
+
+def _tamper(kind, d, row):
+    parts = d / "results.parquet"
+    first = next(parts.glob("part-*.parquet"))
+    if kind in ("odd name", "no pid"):
+        (parts / ("part-abc.parquet" if kind == "odd name" else "part-000002.parquet")).write_bytes(first.read_bytes())
+        return "part-abc.parquet" if kind == "odd name" else "part-000002.parquet"
+    if kind == "corrupt":
+        (parts / "part-000002-1.parquet").write_bytes(b"PAR1 not really" * 10)
+        return "part-000002-1.parquet: not a readable Parquet part"
+    if kind == "truncated":
+        (parts / "part-000002-1.parquet").write_bytes(first.read_bytes()[:40])
+        return "part-000002-1.parquet: not a readable Parquet part"
+    if kind == "wrong columns":
+        pd.DataFrame({"a": [1, 2]}).to_parquet(parts / "part-000002-1.parquet")
+        return "part-000002-1.parquet: not a campaign results part (no column run_id, status)"
+    if kind == "part is a folder":
+        (parts / "part-000002-1.parquet").mkdir()
+        return "part-000002-1.parquet: not a file"
+    if kind == "foreign part":
+        pd.DataFrame([{**row, "run_id": f"other{i}"} for i in range(4)]).to_parquet(parts / "part-000002-1.parquet")
+        return "part-000002-1.parquet: holds 4 run_id not of this spec"
+    manifest = json.loads((d / "manifest.json").read_text())
+    if kind == "runs negative":
+        manifest["runs"] = -3
+        (d / "manifest.json").write_text(json.dumps(manifest))
+        return "manifest.json: runs: expected the number of runs"
+    if kind == "no sha256":
+        manifest.pop("spec_sha256")
+        (d / "manifest.json").write_text(json.dumps(manifest))
+        return "manifest.json: spec_sha256: missing"
+    raise ValueError(kind)
+
+
+@pytest.mark.parametrize("kind", ["odd name", "no pid", "corrupt", "truncated", "wrong columns", "part is a folder",
+                                  "foreign part", "runs negative", "no sha256"])
+def test_resume_refuses_parts_and_manifests_summarize_refuses_naming_the_file(tmp_path, kind):
+    spec, d, row = _stored_campaign(tmp_path)
+    (d / ".lock").unlink()   # as after the campaign's process ended: a new one would be a leftover
+    needle = _tamper(kind, d, row)
+    code, _, err = check_invariant(["campaign", spec, "--out", str(d), "--resume", "--no-progress"],
+                                   tmp_path, None, {})   # nothing may change anywhere: no .lock left
+    assert code == 2 and needle in err and "--resume" in err, err
+    assert not (d / ".lock").exists()
+
+
+@pytest.mark.parametrize("content", [None, "readme.txt"])
+def test_resume_without_a_manifest_is_nothing_to_resume(tmp_path, content):
+    spec = _spec(tmp_path, BASE)
+    d = tmp_path / "notcamp"
+    d.mkdir()
+    if content:
+        (d / content).write_text("the user's file\n")
+    code, _, err = check_invariant(["campaign", spec, "--out", str(d), "--resume", "--no-progress"],
+                                   tmp_path, None, {})
+    assert code == 2 and "nothing to resume" in err, err
+    assert sorted(p.name for p in d.iterdir()) == ([content] if content else [])
+    missing = tmp_path / "missing"
+    code, _, err = check_invariant(["campaign", spec, "--out", str(missing), "--resume", "--no-progress"],
+                                   tmp_path, None, {})
+    assert code == 2 and "nothing to resume" in err and not missing.exists(), err

@@ -228,3 +228,20 @@ def test_cli_identify_abkowitz(tmp_path, abkowitz_tests, capsys):
         assert abs(res["estimates"][k] - getattr(ref, k)) < 4 * res["std"][k]
     assert len(res["identifiability"]) == 3
     assert main(["identify", "abkowitz", str(paths[0]), "--free", "Nv,Nq"]) == 2
+
+
+@pytest.mark.parametrize("speed", [0.0, -0.1])
+def test_cli_identify_abkowitz_refuses_a_log_at_rest_naming_file_and_column(tmp_path, speed):
+    """A log with u_mps <= 0 is refused up front (fuzz report F8): exit 2, one line naming the file
+    and u_mps, no LAPACK noise; the library says the same."""
+    from tests.hostile import check_invariant
+    n = 40
+    t = np.arange(n) * 0.1
+    log = TestLog(time_s=t, rudder_rad=np.radians(20.0) * np.sign(np.sin(t)), heading_rad=0.01 * t,
+                  yaw_rate_rad_s=np.full(n, 0.01), u_mps=np.full(n, speed), v_mps=np.zeros(n),
+                  propeller_rps=np.zeros(n))
+    path = write_log(tmp_path / "rest.csv", log)
+    code, out, err = check_invariant(["identify", "abkowitz", str(path), "--json"], tmp_path, None, {})
+    assert code == 2 and str(path) in err and "u_mps" in err and out == "", err
+    with pytest.raises(ValueError, match="u_mps"):
+        AbkowitzFit().fit([log])

@@ -93,3 +93,21 @@ def test_log_of_a_manoeuvre_reads_back(nomoto_zz):
     # rudder row k = mean over [t_k, t_k+1]: its ZOH integral is the true rudder integral
     true = np.trapezoid(nomoto_zz.observed["delta"], nomoto_zz.time)
     assert np.sum(back.rudder_rad[:-1] * np.diff(back.time_s)) == pytest.approx(true, rel=1e-9)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["zigzag", "--heading-angle=-1"], "--heading-angle: expected a value in (0, 90] deg, got -1.0"),
+    (["zigzag", "--heading-angle=0"], "--heading-angle: expected a value in (0, 90] deg, got 0.0"),
+    (["zigzag", "--heading-angle=nan"], "--heading-angle: expected a value in (0, 90] deg, got nan"),
+    (["zigzag", "--angle", "0"], "--angle: expected a value in (0, 35] deg for a zigzag"),
+    (["zigzag", "--angle", "-10"], "--angle: expected a value in (0, 35] deg for a zigzag"),
+    (["turning", "--angle", "0"], "--angle: expected a non-zero value in [-35, 35] deg"),
+    (["pullout", "--angle", "50"], "--angle: expected a non-zero value in [-35, 35] deg"),
+])
+def test_cli_angles_refused_by_option_with_the_range_the_tests_accept(tmp_path, argv, message):
+    """The advertised range and the check agree, and the option is named (fuzz report F9)."""
+    from tests.hostile import check_invariant
+    out = tmp_path / "out"
+    code, stdout, err = check_invariant(["manoeuvre", *argv, "--out", str(out), "--json"], tmp_path, out, {})
+    assert code == 2 and message in err and stdout == "", err
+    assert not out.exists()

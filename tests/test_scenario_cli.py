@@ -146,3 +146,12 @@ def test_run_plant_override_checks_the_start_against_the_new_hull(tmp_path):
                                    tmp_path, out, {})
     assert code == 2 and "initial.position_m" in err and "--plant esso-osaka-mss" in err, err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("argv", [["run", "offset-start"], ["compare", "offset-start", "--controllers", "vf-smc"],
+                                  ["manoeuvre", "zigzag"]])
+def test_an_empty_out_is_refused_not_read_as_no_out(tmp_path, argv, monkeypatch):
+    from tests.hostile import check_invariant
+    monkeypatch.chdir(tmp_path)
+    code, out, err = check_invariant(argv + ["--out", "", "--json"], tmp_path, None, {})
+    assert code == 2 and "--out" in err and out == "", err

@@ -128,6 +128,19 @@ class AbkowitzFit:
         inc = 0.5 * h * (fa(z, x, d) + fa(z, xb, d))  # trapezoid with the held rudder
         return ca.Function("abk_inc", [z, x, xb, d, h], [inc, ca.jacobian(inc, z)])
 
+    @staticmethod
+    def check_under_way(log: TestLog, where: str) -> None:
+        """ValueError naming ``where`` and ``u_mps`` unless every sample of ``log`` has a positive
+        surge speed: the prime system divides by the speed U, and a log at rest (u = 0) leaves the
+        least-squares problem without data (NaN)."""
+        if log.u_mps is None:
+            return
+        slow = ~(np.asarray(log.u_mps, dtype=float) > 0.0)
+        if slow.any():
+            raise ValueError(f"{where}: u_mps: {int(slow.sum())} of {log.n} samples are <= 0 m/s (smallest "
+                             f"{float(np.min(log.u_mps)):g}); the Abkowitz fit needs u_mps > 0 throughout "
+                             "(the prime system divides by the speed U)")
+
     def _data(self, logs):
         blocks = []
         for j, log in enumerate(logs):
@@ -136,6 +149,7 @@ class AbkowitzFit:
             missing = [_CSV[k] for k in _NEEDED if getattr(log, k) is None]
             if missing:
                 raise ValueError(f"logs[{j}] ({log.name}): column(s) {missing} needed for Abkowitz identification")
+            self.check_under_way(log, f"logs[{j}] ({log.name})")
             X = np.column_stack([log.u_mps, log.v_mps, log.yaw_rate_rad_s, log.propeller_rps])
             blocks.append((np.diff(log.time_s), X, log.rudder_rad))
         return blocks

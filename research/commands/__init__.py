@@ -51,3 +51,12 @@ def seed_arg(text: str) -> int:
     if not 0 <= value <= MAX_SEED:
         raise argparse.ArgumentTypeError(f"expected an integer in [0, {MAX_SEED}], got {text!r}")
     return value
+
+
+def out_arg(text: str) -> str:
+    """argparse type of ``--out``: a non-empty folder name (``--out ""`` would otherwise read as
+    no ``--out`` at all and write nothing without a word)."""
+    import argparse
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"expected a folder name, got {text!r}")
+    return text

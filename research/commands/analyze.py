@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 
-from shipgnc.research.commands import check_speed
+from shipgnc.research.commands import check_speed, out_arg
 from shipgnc.research.output import OutputDir
 
 
@@ -18,7 +18,7 @@ def register(sub) -> None:
     p.add_argument("--plant", default="tanker-model", help="plant name (default tanker-model)")
     p.add_argument("--controller", default="vf-smc", help="controller name (default vf-smc)")
     p.add_argument("--speed", type=float, default=0.5, help="operating speed U in m/s (default 0.5)")
-    p.add_argument("--out", default=None, help="write Bode and Nyquist plots (PDF + PNG + CSV) here; "
+    p.add_argument("--out", default=None, type=out_arg, help="write Bode and Nyquist plots (PDF + PNG + CSV) here; "
                                                "nothing is written without it")
     p.add_argument("--json", action="store_true", help="print exactly one JSON object")
     p.add_argument("--no-simulation", action="store_true",

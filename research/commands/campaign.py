@@ -12,7 +12,10 @@ from __future__ import annotations
 import json
 import os
 import tomllib
+import warnings
 from pathlib import Path
+
+from shipgnc.research.commands import out_arg
 
 MAX_WORKERS = 1024
 #: workers a CPU for a pool on this machine (ours: a run is CPU-bound, a few extra hide start-up)
@@ -22,7 +25,7 @@ LOCAL_WORKERS_PER_CPU = 4
 def register(sub) -> None:
     p = sub.add_parser("campaign", help="run a Monte Carlo / parameter-sweep campaign from a TOML spec")
     p.add_argument("spec", help="campaign spec (.toml)")
-    p.add_argument("--out", default=None, metavar="DIR",
+    p.add_argument("--out", default=None, type=out_arg, metavar="DIR",
                    help="campaign directory: results.parquet (appended as runs finish) and manifest.json")
     p.add_argument("--resume", action="store_true", help="continue the campaign in --out DIR (same spec)")
     p.add_argument("--dask", default=None, metavar="ADDRESS|local",
@@ -71,6 +74,7 @@ def _check_args(args) -> None:
 
 def run(args) -> int:
     from shipgnc.core.result import jsonable, read_text_file
+    from shipgnc.research.campaign_store import manifest_notes, read_manifest
     from shipgnc.research.campaigns import (expand_spec, read_results, run_campaign, run_to_directory,
                                             summarize_campaign)
     _check_args(args)
@@ -88,6 +92,9 @@ def run(args) -> int:
                                   dask_processes=not args.threads, resume=args.resume, progress=progress,
                                   batched=not args.no_batch, chunk_rows=args.flush_rows, source=str(spec_path))
         frame = read_results(args.out)
+        # the checks of `shipgnc summarize`: a manifest to trust, no more runs than it holds
+        for note in manifest_notes(args.out, read_manifest(args.out), frame):
+            warnings.warn(note, UserWarning, stacklevel=1)
         wall = counts["wall_time_s"]
     else:
         from shipgnc.research.campaigns import validate_cases

@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 
 from shipgnc.research.animation import animate, check_animation_path
-from shipgnc.research.commands import seed_arg
+from shipgnc.research.commands import out_arg, seed_arg
 from shipgnc.research.output import OutputDir, safe_stem
 from shipgnc.research.compare import COLUMNS, compare as run_comparison, plot_overlay, summary_table, table
 
@@ -29,7 +29,7 @@ def register(sub) -> None:
     p.add_argument("--controllers", default=DEFAULT_CONTROLLERS,
                    help=f"comma-separated controller names (default {DEFAULT_CONTROLLERS})")
     p.add_argument("--json", action="store_true", help="print exactly one JSON object (tables and summary)")
-    p.add_argument("--out", default=None, help="write tables (Markdown + CSV) and overlay plots here")
+    p.add_argument("--out", default=None, type=out_arg, help="write tables (Markdown + CSV) and overlay plots here")
     p.add_argument("--animate", default=None, metavar="FILE",
                    help="animate every controller's run together (.gif or .mp4); with several "
                         "scenarios, one file each: FILE's stem + _SCENARIO")

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from shipgnc.research.commands import emit
+from shipgnc.research.commands import emit, out_arg
 from shipgnc.research.output import OutputDir
 
 #: the fit's short names -> JSON keys with units (what ``--json`` and nomoto_fit.json carry)
@@ -46,7 +46,7 @@ def register(sub) -> None:
     q.add_argument("--method", default="shooting", help="shooting (default) or ls")
     q.add_argument("--free-n1", action="store_true", help="let the sign of n1 follow the data")
     q.add_argument("--json", action="store_true", help="print exactly one JSON object")
-    q.add_argument("--out", default=None, help="write the estimate (JSON) and a figure here")
+    q.add_argument("--out", default=None, type=out_arg, help="write the estimate (JSON) and a figure here")
     q.set_defaults(func=run_nomoto)
     a = which.add_parser("abkowitz", help="coefficients of eqs. (26)-(27) from several tests")
     a.add_argument("logs", nargs="+", help="test logs with u_mps, v_mps, yaw_rate_deg_s, propeller_rps")
@@ -104,6 +104,7 @@ def run_abkowitz(args) -> int:
         if log.n < MIN_ABKOWITZ_SAMPLES:
             raise ValueError(f"{path}: {log.n} samples; at least {MIN_ABKOWITZ_SAMPLES} are needed "
                              "(a test of a few ship lengths)")
+        AbkowitzFit.check_under_way(log, str(path))   # before the fit: no LAPACK noise on NaN
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         fit = AbkowitzFit(free=free).fit(logs)
     if fit.rank_ < len(fit.free_):   # some coefficients are not in the data: their std would read 0

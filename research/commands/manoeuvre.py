@@ -16,7 +16,7 @@ from shipgnc.controllers import manoeuvres
 from shipgnc.controllers.manoeuvres import figures, figures_in_degrees
 from shipgnc.core.path import MAX_SPEED_MPS
 from shipgnc.models.testlog import log_from_result, write_log
-from shipgnc.research.commands import emit, seed_arg
+from shipgnc.research.commands import emit, out_arg, seed_arg
 from shipgnc.research.output import OutputDir, safe_stem
 
 
@@ -25,9 +25,10 @@ def register(sub) -> None:
     p.add_argument("kind", choices=("zigzag", "turning", "pullout"), help="the test")
     p.add_argument("--plant", default="tanker-model", help="plant name (default tanker-model)")
     p.add_argument("--angle", type=float, default=None,
-                   help="rudder angle a (deg); default 20 (zigzag, pull-out), 35 (turning)")
+                   help="rudder angle a (deg, within the plant's rudder limit; > 0 for a zigzag); "
+                        "default 20 (zigzag, pull-out), 35 (turning)")
     p.add_argument("--heading-angle", type=float, default=None,
-                   help="zigzag heading switch b (deg), default = --angle")
+                   help="zigzag heading switch b (deg, in (0, 90]), default = --angle")
     p.add_argument("--speed", type=float, default=0.5, help="approach speed (m/s), default 0.5")
     p.add_argument("--duration", type=float, default=None, help="record length (s); default automatic")
     p.add_argument("--dt", type=float, default=0.1, help="sampling period (s), default 0.1")
@@ -38,7 +39,7 @@ def register(sub) -> None:
     p.add_argument("--noise-deg", type=float, default=0.0,
                    help="heading measurement noise (deg, std) added to the written log")
     p.add_argument("--seed", type=seed_arg, default=0, help="seed of the measurement noise")
-    p.add_argument("--out", default=None, help="write the log (CSV) and figures (JSON) here")
+    p.add_argument("--out", default=None, type=out_arg, help="write the log (CSV) and figures (JSON) here")
     p.add_argument("--plot", action="store_true", help="draw the test (PDF + PNG)")
     p.add_argument("--json", action="store_true", help="print exactly one JSON object")
     p.set_defaults(func=run)
@@ -52,9 +53,19 @@ def make_manoeuvre(kind: str, plant, angle_deg: float | None, heading_deg: float
     _check_range("--dt", dt_s, 0.0, 10.0, "s")
     if duration_s is not None:
         _check_range("--duration", duration_s, 0.0, MAX_DURATION_S, "s")
-    for flag, value in (("--angle", angle_deg), ("--heading-angle", heading_deg)):
-        if value is not None and not (math.isfinite(value) and abs(value) <= 90.0):
-            raise ValueError(f"{flag}: expected a value in [-90, 90] deg, got {value!r}")
+    # the ranges the tests themselves accept (controllers/manoeuvres.py), named by option: a zigzag
+    # steers a > 0 (--port-first for port) and switches at b > 0; a turning circle or pull-out
+    # takes either side; every rudder angle within the plant's limit
+    limit = math.degrees(plant.actuators.rudder_max_rad)
+    if angle_deg is not None:
+        if kind == "zigzag" and not (math.isfinite(angle_deg) and 0.0 < angle_deg <= limit):
+            raise ValueError(f"--angle: expected a value in (0, {limit:g}] deg for a zigzag (the plant's rudder "
+                             f"limit; --port-first for port), got {angle_deg!r}")
+        if kind != "zigzag" and not (math.isfinite(angle_deg) and angle_deg != 0.0 and abs(angle_deg) <= limit):
+            raise ValueError(f"--angle: expected a non-zero value in [-{limit:g}, {limit:g}] deg (the plant's "
+                             f"rudder limit), got {angle_deg!r}")
+    if heading_deg is not None and not (math.isfinite(heading_deg) and 0.0 < heading_deg <= 90.0):
+        raise ValueError(f"--heading-angle: expected a value in (0, 90] deg, got {heading_deg!r}")
     if kind == "zigzag":
         return manoeuvres.zigzag(plant, 20.0 if angle_deg is None else angle_deg, heading_deg,
                                  speed_mps=speed_mps, duration_s=duration_s, dt_s=dt_s,

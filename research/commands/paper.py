@@ -5,12 +5,13 @@ import importlib
 import time
 from pathlib import Path
 
+from shipgnc.research.commands import out_arg
 from shipgnc.research.output import OutputDir
 
 
 def register(sub) -> None:
     p = sub.add_parser("paper", help="regenerate every figure and table of the paper and the studies")
-    p.add_argument("--out", default="paper_figs", help="output folder (default paper_figs)")
+    p.add_argument("--out", default="paper_figs", type=out_arg, help="output folder (default paper_figs)")
     p.add_argument("--quick", action="store_true", help="fast variant (what the tests run)")
     p.add_argument("--only", default=None, help="run only experiments whose module name contains this")
     p.set_defaults(func=run)

@@ -5,7 +5,7 @@ import sys
 from pathlib import Path
 
 from shipgnc.research.animation import animate, check_animation_path
-from shipgnc.research.commands import emit, seed_arg
+from shipgnc.research.commands import emit, out_arg, seed_arg
 from shipgnc.research.output import OutputDir, safe_stem
 from shipgnc.research.plotting import plot_run
 
@@ -16,7 +16,7 @@ def register(sub) -> None:
     p.add_argument("--controller", default="vf-smc", help="controller name (default vf-smc)")
     p.add_argument("--plant", default=None, help="override the scenario's plant")
     p.add_argument("--json", action="store_true", help="print exactly one JSON object of metrics")
-    p.add_argument("--out", default=None, help="write time series (CSV), metadata (JSON) and plots here")
+    p.add_argument("--out", default=None, type=out_arg, help="write time series (CSV), metadata (JSON) and plots here")
     p.add_argument("--plot", action="store_true", help="draw the run (PDF + PNG, in --out or ./out)")
     p.add_argument("--animate", default=None, metavar="FILE",
                    help="write an animation of the run (.gif, or .mp4 with shipgnc[animation])")

@@ -21,6 +21,7 @@ import json
 import sys
 from pathlib import Path
 
+from shipgnc.research.commands import out_arg
 from shipgnc.research.output import OutputDir
 
 
@@ -28,7 +29,7 @@ def register(sub) -> None:
     p = sub.add_parser("summarize", help="summarize a campaign directory: rates with Wilson intervals, distributions")
     p.add_argument("dir", help="campaign directory (shipgnc campaign SPEC --out DIR)")
     p.add_argument("--by", default="controller", help="group by this column (default: controller)")
-    p.add_argument("--out", default=None, help="write summary.md/.csv/.pdf/.png here (default: DIR)")
+    p.add_argument("--out", default=None, type=out_arg, help="write summary.md/.csv/.pdf/.png here (default: DIR)")
     p.add_argument("--json", action="store_true", help="print exactly one JSON object")
     p.set_defaults(func=run)
 
