@@ -212,6 +212,10 @@ class EssoOsakaMSSPlant(SurgeSwayYawObservation, SymbolicPlant):
 
     name = "esso-osaka-mss"
     state_names = ("x", "y", "psi", "u", "v", "r", "delta", "n")
+    #: documented ranges (checked where a table of these fields is read: campaign plant_params)
+    PARAM_RANGES = {"scale": (0.0, 1e4, "open"), "ideal_state_time_constant_s": (1e-3, 1e4),
+                    "c0_speed_mps": (0.0, 50.0, "open"), "c0_rps": (0.0, 100.0, "open"),
+                    "u_floor_mps": (0.0, 10.0, "open")}
 
     def __post_init__(self):
         if self.actuator_mode not in ("servo", "ideal"):

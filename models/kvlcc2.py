@@ -153,6 +153,9 @@ class KVLCC2MMGPlant(SurgeSwayYawObservation, SymbolicPlant):
 
     name = "kvlcc2"
     state_names = ("x", "y", "psi", "u", "v", "r", "delta", "n")
+    #: documented ranges (checked where a table of these fields is read: campaign plant_params)
+    PARAM_RANGES = {"length_m": (0.0, 1000.0, "open"), "rho_kg_m3": (0.0, 2000.0, "open"),
+                    "u_floor_mps": (0.0, 10.0, "open")}
 
     def __post_init__(self):
         if not (self.length_m > 0 and math.isfinite(self.length_m)):

@@ -311,6 +311,10 @@ NOMOTO = BASE + '[overrides]\n"scenario.ship.model" = "nomoto"\n'
     (NOMOTO + "[plant_params]\nparams = 5.0\n", "plant_params.params: expected a table of NomotoParams"),
     (NOMOTO + '[plant_params]\nparams = {K_per_s = "0.1"}\n', "plant_params.params.K_per_s: expected a number in [-100"),
     (NOMOTO + "[plant_params]\nparams = {T_s = 1e308}\n", "plant_params.params.T_s"),
+    (BASE + '[overrides]\n"scenario.ship.model" = "kvlcc2"\n[plant_params]\nlength_m = -1.0\n',
+     "plant_params.length_m: -1.0 out of range"),
+    (BASE + '[overrides]\n"scenario.ship.model" = "esso-osaka-mss"\n[plant_params]\nc0_rps = "x"\n',
+     "plant_params.c0_rps: expected a number"),
     # a bad third sweep case is refused before the first run, with the case and the field
     (BASE + '[sweep]\n"plant.hull.length_m" = [2.58, 3.0, 0.0]\n', "case 2"),
     (BASE + '[sweep]\n"plant.outline_length_m" = [2.58, 2.58, -100.0]\n', "plant_params.outline_length_m"),
