@@ -154,7 +154,7 @@ class LOSGuidance(PathLookahead):
                 "y_int": self.y_int, "chi_v": chi_v}
         U_d, chi_d = self.speed, chi_v
         if self.field is not None:
-            psi_r, near = self.field(obs.x, obs.y, chi_v, obs.U, obs.psi + obs.beta, info, t)
+            psi_r, near = self.field(obs.x, obs.y, chi_v, obs.U, obs.psi + obs.beta, info, t, gamma_p, y_e)
             chi_d = chi_v + psi_r
             if near:
                 U_d = self.speed * self.settings.slow_speed_ratio

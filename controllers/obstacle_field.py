@@ -55,11 +55,19 @@ import math
 from typing import Any, Mapping
 
 from shipgnc.core.avoidance import AvoidanceSettings
-from shipgnc.controllers.colreg import SITUATION_CODES, ColregPolicy
-from shipgnc.core.encounters import STAND_ON_SITUATIONS
+from shipgnc.controllers.colreg import PATH_OFFSET_L, SITUATION_CODES, ColregPolicy
+from shipgnc.core.encounters import HEAD_ON, STAND_ON_SITUATIONS, cpa, is_risk
 from shipgnc.controllers.velocity_obstacle import (cone_edges, in_cone, local_domain,
                                                   local_polygon_domain,
                                                   nearest_admissible_course, time_to_enter)
+
+
+#: the situations in which the give-way turn acts: head-on (Rule 14(a), each ship alters course to
+#: starboard). Not a give-way crossing (Rules 15, 16): the same turn passed every drawn crossing
+#: clear on paper-tanker and tanker-model but, on kvlcc2, turned back parallel to its path 3 L out
+#: while a converging target from starboard still crossed its bow (held-out collisions 1 -> 4 of 72);
+#: without the 3 L end it ran 6-17 L off its path (docs/ENCOUNTERS.md)
+GIVE_WAY_TURN_SITUATIONS = (HEAD_ON,)
 
 
 def gaussian_coefficients(sigma_x: float, sigma_y: float, gamma_o: float) -> tuple[float, float, float]:
@@ -191,6 +199,11 @@ class ObstacleField:
         # the desired course (rad) held while the reach rule acts for a target ship (Rule 8)
         self.held_course: float | None = None
         self.held_side = 0.0
+        # the give-way turn (Rules 8(b), 14): only with the rules and target ships
+        self.gives_way = (self.colreg.enabled and settings.give_way_turn_rad > 0.0
+                          and any(o.shape == "ship" and o.is_moving for o in self.obstacles))
+        self.giving_way: set[int] = set()   # the targets the turn acts for, until the rules release them
+        self.give_way_offset_m = PATH_OFFSET_L * hull_length_m
 
     def _placed(self, i: int, t: float):
         """(ConfP, Gaussian coefficients, centre, velocity) of obstacle i at time t."""
@@ -261,6 +274,31 @@ class ObstacleField:
         self.held_course = course
         return total
 
+    def _gives_way_now(self, chi_v: float, x: float, y: float, U: float, t: float) -> bool:
+        """Whether the give-way turn acts (ours, Rules 8(b), 8(d), 14; ``give_way_turn_rad``).
+
+        It starts when a target ship in a situation of :data:`GIVE_WAY_TURN_SITUATIONS` (head-on;
+        the rules' latched situation) would be a risk of collision
+        (:func:`~shipgnc.core.encounters.is_risk`) were the own ship to sail ``chi_v`` at ``U``
+        (m/s) from ``x, y`` (m), and it lasts until the rules release that target (passed and
+        clear, Rule 8(d)). Released as soon as ``chi_v`` was clear of the risk, the ship turned
+        back onto its path while still closing and passed at 1-1.5 L. Not when overtaking: Rule 13
+        leaves the side open, and closing slowly the turn and its release alternated (the ship
+        weaved behind its target, docs/ENCOUNTERS.md)."""
+        colreg = self.colreg
+        giving = self.giving_way
+        giving.intersection_update(colreg.latched)      # released by the rules: passed and clear
+        for i, situation in colreg.latched.items():
+            if situation not in GIVE_WAY_TURN_SITUATIONS or i in giving:
+                continue
+            o = self.obstacles[i]
+            cx, cy, _ = (float(v) for v in o.pose(t))
+            vn, ve = (float(v) for v in o.velocity(t))
+            tcpa, dcpa = cpa((x, y), (U * math.cos(chi_v), U * math.sin(chi_v)), (cx, cy), (vn, ve))
+            if is_risk(0.0, float(tcpa), float(dcpa), U, max(colreg.own_length_m, float(o.size_m[0])), colreg.th):
+                giving.add(i)
+        return bool(giving)
+
     def reaches_ahead(self, x: float, y: float, chi_v: float, chi_next: float, U: float, t: float,
                       leg: tuple[float, float, float, float]) -> bool:
         """Does the next leg lead into an obstacle that the present course does not (the look-ahead switch)?
@@ -301,16 +339,41 @@ class ObstacleField:
         return [self._placed(i, t) if o.is_moving else self._static[i] for i, o in enumerate(self.obstacles)]
 
     def __call__(self, x: float, y: float, chi_v: float, U: float, chi: float, info: dict,
-                 t: float = 0.0) -> tuple[float, bool]:
+                 t: float = 0.0, path_course: float | None = None,
+                 cross_track_m: float | None = None) -> tuple[float, bool]:
         """Total correction psi_r (rad) and whether any obstacle is near and ahead.
 
         ``chi_v``: vector-field course (rad); ``U``, ``chi``: speed over ground (m/s) and
-        course (rad) of the ship, used by the VO test; ``t``: time (s), for moving obstacles.
+        course (rad) of the ship, used by the VO test; ``t``: time (s), for moving obstacles;
+        ``path_course``, ``cross_track_m``: the path angle gamma_p (rad) the give-way turn is
+        measured from and the cross-track error y_e (m, > 0 to starboard of the path) that ends
+        it at :data:`~shipgnc.controllers.colreg.PATH_OFFSET_L` own lengths (without them: from
+        ``chi_v``, and no end).
         Per-obstacle f_i, G_i, psi_r_i go to ``info`` (and ``reach``: 1 while the reach rule acts).
         """
         st = self.settings
         total = 0.0
         near = False
+        give_way, shift = False, 0.0
+        if self.gives_way:
+            # the give-way turn (ours, Rules 8(b), 14): while it acts, the course the field
+            # corrects is at least give_way_turn_rad to starboard of the path's (a guidance with
+            # a short look-ahead turns back towards its path steeply: a turn from chi_v left it
+            # heading at the target) until the ship is PATH_OFFSET_L to starboard of its path (the
+            # MPCs' offset), then parallel to it (held longer, a crossing ran 7 L out and met its
+            # target again on the way back). The field works from that course: applied after it,
+            # the floor overrode the reach rule, whose plan then found no admissible course
+            give_way = self._gives_way_now(chi_v, x, y, U, t)
+            if give_way:
+                if path_course is None:
+                    base = chi_v + st.give_way_turn_rad
+                elif cross_track_m is not None and cross_track_m >= self.give_way_offset_m:
+                    base = path_course
+                else:
+                    base = path_course + st.give_way_turn_rad
+                shift = max(0.0, math.remainder(base - chi_v, math.tau))
+                chi_v += shift
+            info["give_way_turn"] = 1.0 if shift else 0.0
         use_desired = st.gate_velocity in ("desired", "either")
         use_actual = st.gate_velocity in ("actual", "either")
         dvx, dvy = U * math.cos(chi_v), U * math.sin(chi_v)
@@ -363,8 +426,11 @@ class ObstacleField:
         if urgent:
             # reach (ours): at least the turn to the nearest course that enters no ConfP within
             # the horizon, plus the escape margin, whatever sigma gives; the side: kept while the
-            # rule acts; when it starts, the side the paper's correction already turns to
-            if self.reach_side is None and total != 0.0:
+            # rule acts; when it starts, starboard while the own ship gives way (the give-way
+            # turn's side), else the side the paper's correction already turns to
+            if self.reach_side is None and give_way:
+                self.reach_side = 1.0
+            elif self.reach_side is None and total != 0.0:
                 self.reach_side = math.copysign(1.0, total)
             off, side = nearest_admissible_course([p[0] for p in placed], [p[3] for p in placed], x, y,
                                                   chi_v, U, horizon_s, self.reach_side,
@@ -384,5 +450,6 @@ class ObstacleField:
             self.reach_side = None
             self.held_course = None
         info["reach"] = 1.0 if urgent else 0.0
+        total += shift
         info["psi_r"] = total
         return total, near

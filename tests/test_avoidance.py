@@ -200,6 +200,19 @@ def test_bad_obstacle_data_is_refused(bad, needle):
         AvoidanceSettings(amplitude_rad=-1.0)
 
 
+@pytest.mark.parametrize("table,message", [
+    ({"max_correction_deg": 720.0}, r"avoidance.max_correction_deg: 720.0 out of range \[0, 180\] deg"),
+    ({"give_way_turn_deg": -1.0}, r"avoidance.give_way_turn_deg: -1.0 out of range \[0, 90\] deg"),
+    ({"escape_margin_deg": float("nan")}, r"avoidance.escape_margin_deg: nan out of range"),
+    ({"amplitude_deg": 5.0, "amplitude_rad": 0.1}, "amplitude_deg and amplitude_rad both given")])
+def test_avoidance_degrees_are_checked_under_the_name_the_file_uses(table, message):
+    """A ``*_deg`` key is checked in degrees under its own name (not the radian field it fills),
+    and a value given both in degrees and in radians is refused."""
+    with pytest.raises(ValueError, match=message):
+        AvoidanceSettings.from_mapping(table)
+    assert AvoidanceSettings.from_mapping({"give_way_turn_deg": 45.0}).give_way_turn_rad == pytest.approx(math.pi / 4)
+
+
 # --- property test --------------------------------------------------------------------------
 TURN_RADIUS_M = 4.44        # steady 35 deg turning radius of tanker-model at 0.5 m/s (1.7 L)
 GAP_M = 30.0               # free water between obstacles: vf-smc needs about 25 m to rejoin the path

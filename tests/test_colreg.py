@@ -265,3 +265,81 @@ def test_the_course_hold_acts_for_closing_stand_on_targets_only():
     assert hold(0.0, 0.1) == 0.1 and field.held_course is None
     field.engaged[0], field.colreg.latched[0] = 1.0, OVERTAKING
     assert hold(0.0, 0.4) == 0.4 and hold(0.0, 0.1) == 0.1
+
+
+# Head-on members drawn on paper-tanker (own ship north at 0.5 m/s, one target of the own size on
+# a collision point 19-35 L ahead, miss within 0.5 L) that the factory vf-smc passed closer than
+# 1 L (Rule 8/16) before the give-way turn: (target speed m/s, centre m, heading deg, path end m,
+# duration s); fast, wide, slow and 10 deg off reciprocal.
+GIVE_WAY_HARD = [(0.4907, [163.163, -9.493], 173.613, 142.627, 513.5),
+                 (0.3402, [138.91, -9.162], 169.391, 143.1, 515.2),
+                 (0.2848, [100.38, -4.996], 172.532, 124.171, 447.0),
+                 (0.3241, [135.312, -10.132], 169.502, 142.682, 513.7)]
+
+
+def _give_way(case, **avoidance):
+    from shipgnc.core.scenario import parse_scenario
+    speed, centre, heading, end, duration = case
+    return parse_scenario({"name": "give-way", "duration_s": duration, "ship": {"model": "paper-tanker"},
+                           "initial": {"position_m": [0, 0], "heading_deg": 0, "speed_mps": 0.5},
+                           "path": {"waypoints_m": [[0, 0], [end, 0]], "speed_mps": 0.5},
+                           "avoidance": avoidance,
+                           "obstacles": [{"shape": "ship", "length_m": L, "beam_m": 0.43, "speed_mps": speed,
+                                          "center_m": centre, "heading_deg": heading}]})
+
+
+@pytest.mark.parametrize("case", GIVE_WAY_HARD, ids=["fast", "wide", "slow", "off-reciprocal"])
+def test_a_ship_meeting_head_on_turns_early_and_substantially_to_starboard(case):
+    """The give-way turn (ours, Rules 8(b), 14; ObstacleField._gives_way_now): a ship meeting a
+    target head-on steers at least 30 deg to starboard of its path from
+    the moment the rules classify the target, until it is 3 L to starboard of its path, and passes
+    the target clear: no collision, no closer than 1 L, the manoeuvre from beyond 7 L and to
+    starboard, no violation at all, and never more than 4.5 L off its path. With the turn
+    switched off, the factory vf-smc passes these closer than 1.1 L; with it, at least 0.75 L
+    further off."""
+    import numpy as np
+    from shipgnc.controllers.design import make_designed_controller
+    sc = _give_way(case)
+    closest = []
+    for make in (lambda: make_controller("vf-smc", sc), lambda: make_designed_controller("vf-smc", sc),
+                 lambda: make_controller("los-smc-vo", sc)):
+        r = simulate(sc, make())
+        assert r.arrived and not r.collided, r.message
+        summary = encounter_summary(r)["encounters"][0]
+        closest.append(summary["min_distance_L"])
+        assert summary["situation"] == HEAD_ON
+        assert summary["violations"] == [], summary
+        assert summary["min_distance_L"] > 1.0 and summary["range_at_manoeuvre_L"] >= 7.0
+        assert summary["turn_side"] == "starboard"
+        assert float(np.max(r.info["give_way_turn"])) == 1.0
+        # the turn ends 3 L (PATH_OFFSET_L) to starboard of the path: the deviation is bounded
+        assert float(np.max(np.abs(r.cross_track_m))) < 4.5 * L
+    off = encounter_summary(simulate(_give_way(case, give_way_turn_deg=0.0), make_controller("vf-smc", sc)))
+    assert off["encounters"][0]["min_distance_L"] < 1.1, "the hard member is no longer hard"
+    assert closest[0] > off["encounters"][0]["min_distance_L"] + 0.75
+
+
+def test_the_give_way_turn_starts_on_a_risk_and_lasts_until_the_rules_release_the_target():
+    """_gives_way_now by hand: no latched give-way target, nothing; a latched head-on target at
+    risk along chi_v starts it; it lasts while the rules keep the target latched, even once chi_v
+    is clear of it; released with the target; a crossing (give-way or stand-on), overtaking or
+    overtaken target never starts it."""
+    from shipgnc.controllers.obstacle_field import AvoidanceSettings, ObstacleField
+    sc = _give_way(GIVE_WAY_HARD[0])
+    field = ObstacleField(sc.obstacles, AvoidanceSettings.from_mapping({}), L, 0.43)
+    assert field.gives_way
+    at_risk = (0.0, 0.0, 0.0, 0.5, 0.0)        # chi_v rad, x m, y m, U m/s, t s: heading at the target
+    clear = (-math.pi / 2, 0.0, 0.0, 0.5, 0.0)  # heading away from it
+    assert not field._gives_way_now(*at_risk)
+    for situation in (GIVE_WAY, OVERTAKING, STAND_ON, OVERTAKEN):
+        field.colreg.latched[0] = situation
+        assert not field._gives_way_now(*at_risk)
+    field.colreg.latched[0] = HEAD_ON
+    assert not field._gives_way_now(*clear)    # latched, but chi_v is clear: it does not start
+    assert field._gives_way_now(*at_risk) and field._gives_way_now(*clear)   # started: it lasts
+    del field.colreg.latched[0]
+    assert not field._gives_way_now(*at_risk)  # released by the rules
+    no_turn = ObstacleField(sc.obstacles, AvoidanceSettings.from_mapping({"give_way_turn_deg": 0.0}), L, 0.43)
+    assert not no_turn.gives_way
+    with pytest.raises(ValueError, match="give_way_turn"):
+        AvoidanceSettings.from_mapping({"give_way_turn_deg": 120.0})

@@ -11,6 +11,12 @@ from dataclasses import dataclass, fields
 from typing import Any, Mapping
 
 
+#: allowed range of each number of :class:`AvoidanceSettings` (SI; a ``*_deg`` key is checked
+#: against its radian range in degrees)
+_RANGES = {"amplitude_rad": (0.0, 100.0), "max_correction_rad": (0.0, math.pi),
+           "escape_margin_rad": (0.0, 0.5), "give_way_turn_rad": (0.0, math.pi / 2),
+           "domain_margin_m": (0.0, 1e3), "slow_speed_ratio": (0.05, 1.0),
+           "awareness_m": (0.0, 1e4), "horizon_lengths": (0.0, 1e3)}
 #: equal ``[avoidance]`` tables -> their (class, settings) (see AvoidanceSettings.from_mapping)
 _FROM_MAPPING: dict[tuple, tuple[type, Any]] = {}
 
@@ -62,6 +68,16 @@ class AvoidanceSettings:
         "relative" (default): eq. (21) tests the own velocity minus the obstacle's (the VO
         literature's reading for moving obstacles); "absolute": the obstacle's velocity is
         ignored (the static-obstacle VO, kept to show what the relative form buys).
+    give_way_turn_rad : float
+        Give-way turn (ours, COLREG rules 8(b), 14): while the own ship meets a target ship
+        head-on (as classified and latched by the rules, up to 19 L away) and the vector-field
+        course would run into a risk of collision with it, the course the field corrects is at
+        least this much to starboard of the path's, until the ship is 3 L to starboard of its
+        path (the MPCs' offset), then parallel to it, until the rules release the target: an
+        early action "large enough to be readily apparent", rather than only the turn the reach
+        rule needs once the target is within its horizon. Not for give-way crossings (measured
+        worse on kvlcc2, docs/ENCOUNTERS.md). Ours: 30 deg; 0 switches it off. Only with the
+        COLREG rules (variant "reach").
     """
 
     enabled: bool = True
@@ -77,9 +93,10 @@ class AvoidanceSettings:
     variant: str = "reach"
     horizon_lengths: float = 10.0
     vo_velocity: str = "relative"
+    give_way_turn_rad: float = math.radians(30.0)
 
     _DEG_KEYS = {"amplitude_deg": "amplitude_rad", "max_correction_deg": "max_correction_rad",
-                 "escape_margin_deg": "escape_margin_rad"}
+                 "escape_margin_deg": "escape_margin_rad", "give_way_turn_deg": "give_way_turn_rad"}
 
     def __post_init__(self) -> None:
         if self.bound not in ("cone-edge", "radial"):
@@ -94,11 +111,7 @@ class AvoidanceSettings:
         for key in ("enabled", "risk_gate"):
             if not isinstance(getattr(self, key), bool):
                 raise ValueError(f"avoidance.{key}: expected true or false")
-        checks = {"amplitude_rad": (0.0, 100.0), "max_correction_rad": (0.0, math.pi),
-                  "escape_margin_rad": (0.0, 0.5),
-                  "domain_margin_m": (0.0, 1e3), "slow_speed_ratio": (0.05, 1.0),
-                  "awareness_m": (0.0, 1e4), "horizon_lengths": (0.0, 1e3)}
-        for key, (lo, hi) in checks.items():
+        for key, (lo, hi) in _RANGES.items():
             v = getattr(self, key)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
                 raise ValueError(f"avoidance.{key}: {v!r} out of range [{lo}, {hi}]")
@@ -136,9 +149,16 @@ class AvoidanceSettings:
         kwargs = {}
         for key, value in data.items():
             if key in cls._DEG_KEYS:
+                rad_key = cls._DEG_KEYS[key]
+                if rad_key in data:
+                    raise ValueError(f"avoidance: {key} and {rad_key} both given; give one of them")
                 if isinstance(value, bool) or not isinstance(value, (int, float)):
                     raise ValueError(f"avoidance.{key}: expected a number of degrees, got {value!r}")
-                kwargs[cls._DEG_KEYS[key]] = math.radians(value)
+                lo, hi = _RANGES[rad_key]   # checked here, under the name and in the unit the file uses
+                if not (math.isfinite(value) and lo <= math.radians(value) <= hi):
+                    raise ValueError(f"avoidance.{key}: {value!r} out of range "
+                                     f"[{math.degrees(lo):g}, {math.degrees(hi):g}] deg")
+                kwargs[rad_key] = math.radians(value)
             else:
                 kwargs[key] = value
         return cls(**kwargs)
