@@ -53,7 +53,8 @@ from shipgnc.core.encounters import (DEFAULT_THRESHOLDS, GIVE_WAY, GIVE_WAY_SITU
 OVERTAKE_DRIFT_DEG = 10.0
 #: starboard offset of the path an MPC tracks while it gives way (head-on, crossing), own lengths (ours)
 PATH_OFFSET_L = 3.0
-#: speed reference ratio of an MPC whose stand-on target is close enough to act on (ours)
+#: speed reference ratio of an MPC whose stand-on target is close enough to act on, and of the
+#: field while it slows for a crossing stand-on target (ObstacleField._slows_for_stand_on) (ours)
 STAND_ON_SPEED_RATIO = 0.5
 
 

@@ -55,8 +55,8 @@ import math
 from typing import Any, Mapping
 
 from shipgnc.core.avoidance import AvoidanceSettings
-from shipgnc.controllers.colreg import PATH_OFFSET_L, SITUATION_CODES, ColregPolicy
-from shipgnc.core.encounters import HEAD_ON, STAND_ON_SITUATIONS, cpa, is_risk
+from shipgnc.controllers.colreg import PATH_OFFSET_L, SITUATION_CODES, STAND_ON_SPEED_RATIO, ColregPolicy
+from shipgnc.core.encounters import HEAD_ON, STAND_ON, STAND_ON_SITUATIONS, cpa, is_risk
 from shipgnc.controllers.velocity_obstacle import (cone_edges, in_cone, local_domain,
                                                   local_polygon_domain,
                                                   nearest_admissible_course, time_to_enter)
@@ -68,6 +68,12 @@ from shipgnc.controllers.velocity_obstacle import (cone_edges, in_cone, local_do
 #: while a converging target from starboard still crossed its bow (held-out collisions 1 -> 4 of 72);
 #: without the 3 L end it ran 6-17 L off its path (docs/ENCOUNTERS.md)
 GIVE_WAY_TURN_SITUATIONS = (HEAD_ON,)
+#: the largest change of the held course in one control period that the course hold takes as a
+#: turn further to its side (rad); a larger one is the desired course wrapping round the other way
+HOLD_STEP_MAX_RAD = 0.5 * math.pi
+#: the step (rad) in which the turn sweep tries the courses between the own course and the
+#: guidance course (:meth:`ObstacleField._swept_course`)
+SWEEP_STEP_RAD = math.radians(5.0)
 
 
 def gaussian_coefficients(sigma_x: float, sigma_y: float, gamma_o: float) -> tuple[float, float, float]:
@@ -200,10 +206,11 @@ class ObstacleField:
         self.held_course: float | None = None
         self.held_side = 0.0
         # the give-way turn (Rules 8(b), 14): only with the rules and target ships
-        self.gives_way = (self.colreg.enabled and settings.give_way_turn_rad > 0.0
-                          and any(o.shape == "ship" and o.is_moving for o in self.obstacles))
+        self.has_ships = self.colreg.enabled and any(o.shape == "ship" and o.is_moving for o in self.obstacles)
+        self.gives_way = self.has_ships and settings.give_way_turn_rad > 0.0
         self.giving_way: set[int] = set()   # the targets the turn acts for, until the rules release them
         self.give_way_offset_m = PATH_OFFSET_L * hull_length_m
+        self.slowing = False   # slowing for a stand-on target after the last call (speed_ratio)
 
     def _placed(self, i: int, t: float):
         """(ConfP, Gaussian coefficients, centre, velocity) of obstacle i at time t."""
@@ -255,10 +262,11 @@ class ObstacleField:
             if e is None or o.shape != "ship" or not o.is_moving or latched.get(i) not in STAND_ON_SITUATIONS:
                 continue
             (cx, cy), (ox, oy) = placed[i][2], placed[i][3]
-            # the range closes: the relative velocity points at the target. This is the
-            # negation of the engagement's release test in __call__, so for a target engaged
-            # before this step it holds whenever the target is still engaged
-            if (cx - x) * (vx - ox) + (cy - y) * (vy - oy) > 0.0:
+            # the range closes (the relative velocity points at the target), or the target is
+            # not yet passed and clear (inside the preferred distance): the engagement's release
+            # test in __call__, so for a target engaged before this step it holds whenever the
+            # target is still engaged
+            if (cx - x) * (vx - ox) + (cy - y) * (vy - oy) > 0.0 or self._within_pass(i, cx - x, cy - y):
                 break
         else:
             self.held_course = None
@@ -269,10 +277,80 @@ class ObstacleField:
                 return total
             self.held_course, self.held_side = course, (1.0 if total > 0.0 else -1.0)
             return total
-        if self.held_side * math.remainder(course - self.held_course, math.tau) < 0.0:
+        # a step to the held side of more than a quarter turn is the course wrapping round
+        # the other way (the reach rule's plan flipped side behind the ship), not a further turn
+        if not 0.0 <= self.held_side * math.remainder(course - self.held_course, math.tau) <= HOLD_STEP_MAX_RAD:
             return math.remainder(self.held_course - chi_v, math.tau)
         self.held_course = course
         return total
+
+    def _slows_for_stand_on(self, x: float, y: float, vx: float, vy: float, placed, t: float) -> bool:
+        """Whether the reach rule acts for a crossing target ship the own ship stands on for, the
+        range to it closes and, at the CPA of the present velocities, the target would be ahead of
+        the own ship (ours, Rules 8(e), 17(b): slacken speed as well as turn; the speed ratio is
+        the MPCs' :data:`~shipgnc.controllers.colreg.STAND_ON_SPEED_RATIO`). A stand-on ship that
+        acts at the last moment turns to starboard, away from a target crossing from port: the
+        target then crosses the way it turns, and a slow-turning hull (paper-tanker) turned alone
+        collided with it. With the target astern at the CPA, slowing would put the own ship in
+        its way (measured: more collisions, docs/ENCOUNTERS.md). Not when overtaken: the
+        overtaker would then close faster. ``placed``: :meth:`at` of this step; ``t``: time (s),
+        for the target's own velocity."""
+        latched = self.colreg.latched
+        for i, e in enumerate(self.engaged):
+            if e is None or latched.get(i) != STAND_ON:
+                continue
+            (cx, cy) = placed[i][2]
+            ox, oy = (float(v) for v in self.obstacles[i].velocity(t))
+            if (cx - x) * (vx - ox) + (cy - y) * (vy - oy) <= 0.0:
+                continue                       # the range opens
+            tcpa, _ = cpa((x, y), (vx, vy), (cx, cy), (ox, oy))
+            tc = max(0.0, float(tcpa))
+            # ahead of the own ship at the CPA: slowing lets it cross ahead; astern, slowing
+            # would put the own ship in its way
+            if (cx + ox * tc - x - vx * tc) * vx + (cy + oy * tc - y - vy * tc) * vy > 0.0:
+                return True
+        return False
+
+    def speed_ratio(self, near: bool) -> float:
+        """The ratio of the path speed the guidance asks for after this step's call: the
+        settings' ``slow_speed_ratio`` when ``near`` (an obstacle near and ahead), at most
+        :data:`~shipgnc.controllers.colreg.STAND_ON_SPEED_RATIO` while slowing for a stand-on
+        target (:meth:`_slows_for_stand_on`), else 1."""
+        ratio = self.settings.slow_speed_ratio if near else 1.0
+        return min(ratio, STAND_ON_SPEED_RATIO) if self.slowing else ratio
+
+    def _swept_course(self, chi: float, chi_v: float, x: float, y: float, U: float, placed,
+                      horizon_s: float) -> float | None:
+        """The first course on the turn from the own course ``chi`` to ``chi_v`` (the short way,
+        in steps of SWEEP_STEP_RAD, the present course excluded) whose velocity relative to a
+        target ship enters its ConfP within ``horizon_s``; None when the whole turn is clear."""
+        turn = math.remainder(chi_v - chi, math.tau)
+        n = int(abs(turn) / SWEEP_STEP_RAD)
+        if n < 1:
+            return None
+        step = math.copysign(SWEEP_STEP_RAD, turn)
+        ships = [i for i, o in enumerate(self.obstacles) if o.shape == "ship" and o.is_moving]
+        for k in range(1, n + 1):
+            c = chi + k * step
+            vx, vy = U * math.cos(c), U * math.sin(c)
+            for i in ships:
+                dom, _, _, (ox, oy) = placed[i]
+                if (_in_bounding_cone(dom, x, y, vx - ox, vy - oy)
+                        and time_to_enter(dom, x, y, vx - ox, vy - oy) <= horizon_s):
+                    return c
+        return None
+
+    def _within_pass(self, i: int, dx: float, dy: float) -> bool:
+        """Whether obstacle i, at (dx, dy) m from the own ship, is a target ship the own ship
+        stands on for that the rules have not yet released and that is inside the preferred
+        passing distance (``preferred_distance_L``). An engagement with it is kept, and the
+        course held, though the range opens: released there, the guidance turned the ship back
+        towards its path across the bow of a target running beside it (docs/ENCOUNTERS.md)."""
+        o = self.obstacles[i]
+        if o.shape != "ship" or not o.is_moving or self.colreg.latched.get(i) not in STAND_ON_SITUATIONS:
+            return False
+        L = max(self.colreg.own_length_m, float(o.size_m[0]))
+        return math.hypot(dx, dy) < self.colreg.th.preferred_distance_L * L
 
     def _gives_way_now(self, chi_v: float, x: float, y: float, U: float, t: float) -> bool:
         """Whether the give-way turn acts (ours, Rules 8(b), 8(d), 14; ``give_way_turn_rad``).
@@ -353,7 +431,7 @@ class ObstacleField:
         """
         st = self.settings
         total = 0.0
-        near = False
+        near = slows = False
         give_way, shift = False, 0.0
         if self.gives_way:
             # the give-way turn (ours, Rules 8(b), 14): while it acts, the course the field
@@ -376,10 +454,21 @@ class ObstacleField:
             info["give_way_turn"] = 1.0 if shift else 0.0
         use_desired = st.gate_velocity in ("desired", "either")
         use_actual = st.gate_velocity in ("actual", "either")
-        dvx, dvy = U * math.cos(chi_v), U * math.sin(chi_v)
-        vx, vy = U * math.cos(chi), U * math.sin(chi)
         placed = self.at(t)
         horizon_s = self.horizon_m / max(U, 1e-3)
+        if self.has_ships and st.variant == "reach" and st.risk_gate:
+            # the turn sweep (ours, Rule 8(d)): the field corrects the first course on the way
+            # from the own course to chi_v that leads into a target ship's ConfP, not chi_v: a
+            # sluggish ship turning back to its path sails every course in between, and with
+            # chi_v clear of a target beside it, it turned across the target's bow
+            swept = self._swept_course(chi, chi_v, x, y, U, placed, horizon_s)
+            info["turn_sweep"] = 0.0 if swept is None else 1.0
+            if swept is not None:
+                step = math.remainder(swept - chi_v, math.tau)
+                shift += step
+                chi_v += step
+        dvx, dvy = U * math.cos(chi_v), U * math.sin(chi_v)
+        vx, vy = U * math.cos(chi), U * math.sin(chi)
         urgent, urgent_set = False, []
         for i, (dom, abc, (cx, cy), (ox, oy)) in enumerate(placed):
             dx, dy = x - cx, y - cy
@@ -419,7 +508,8 @@ class ObstacleField:
             for i, side_i in enumerate(self.engaged):
                 if side_i is not None:
                     (cx, cy), (ox, oy) = placed[i][2], placed[i][3]
-                    if (cx - x) * (vx - ox) + (cy - y) * (vy - oy) <= 0.0:
+                    if ((cx - x) * (vx - ox) + (cy - y) * (vy - oy) <= 0.0
+                            and not self._within_pass(i, cx - x, cy - y)):
                         self.engaged[i] = None
             newly = [i for i in urgent_set if self.engaged[i] is None]
             urgent = bool(newly) or any(e is not None for e in self.engaged)
@@ -446,10 +536,14 @@ class ObstacleField:
             if abs(turn) > abs(total) or total * turn < 0.0 or off != 0.0:
                 total = turn
             total = self._hold_for_ships(chi_v, total, x, y, vx, vy, placed)
+            slows = self._slows_for_stand_on(x, y, vx, vy, placed, t)
         else:
             self.reach_side = None
             self.held_course = None
         info["reach"] = 1.0 if urgent else 0.0
+        if self.has_ships:
+            info["stand_on_slow"] = 1.0 if slows else 0.0
+        self.slowing = slows
         total += shift
         info["psi_r"] = total
         return total, near

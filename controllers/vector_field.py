@@ -133,7 +133,8 @@ class VectorFieldGuidance(PathLookahead):
         if self.field is not None:
             psi_r, near = self.field(obs.x, obs.y, chi_v, obs.U, obs.psi + obs.beta, info, t, gamma_p, y_e)
             chi_d = chi_v + psi_r
-            if near:
-                U_d = self.speed * self.settings.slow_speed_ratio
+            ratio = self.field.speed_ratio(near)   # slowed near an obstacle, or for a stand-on target
+            if ratio != 1.0:
+                U_d = self.speed * ratio
         psi_d = math.remainder(chi_d - beta, math.tau)
         return psi_d, U_d, info

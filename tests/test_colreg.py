@@ -343,3 +343,191 @@ def test_the_give_way_turn_starts_on_a_risk_and_lasts_until_the_rules_release_th
     assert not no_turn.gives_way
     with pytest.raises(ValueError, match="give_way_turn"):
         AvoidanceSettings.from_mapping({"give_way_turn_deg": 120.0})
+
+
+# Crossing stand-on members (own ship north at 0.5 m/s; a target of the own size from port at
+# 66-70 deg, 0.93-1.05 times the own speed, on a collision point 29-32 L ahead, miss within
+# 0.5 L): held-out draws of docs/ENCOUNTERS.md that collided for the designed vf-smc on
+# tanker-model and paper-tanker, and for los-smc-vo on paper-tanker, before the stand-on
+# engagement was kept inside the passing distance and the ship slowed while acting:
+# (target speed m/s, centre m, heading deg, path end m, duration s)
+STAND_ON_HARD = [(0.5252, [46.476, -74.226], 68.537, 136.073, 489.9),
+                 (0.4809, [50.569, -72.899], 66.232, 142.929, 514.5),
+                 (0.4634, [52.635, -66.391], 69.996, 135.907, 489.3)]
+
+
+def _stand_on(case, plant):
+    from shipgnc.core.scenario import parse_scenario
+    speed, centre, heading, end, duration = case
+    return parse_scenario({"name": "stand-on", "duration_s": duration, "ship": {"model": plant},
+                           "simulation": {"control_period_s": 0.1},
+                           "initial": {"position_m": [0, 0], "heading_deg": 0, "speed_mps": 0.5},
+                           "path": {"waypoints_m": [[0, 0], [end, 0]], "speed_mps": 0.5},
+                           "obstacles": [{"shape": "ship", "length_m": L, "beam_m": 0.43, "speed_mps": speed,
+                                          "center_m": centre, "heading_deg": heading}]})
+
+
+@pytest.mark.parametrize("plant", ["tanker-model", "paper-tanker"])
+@pytest.mark.parametrize("case", STAND_ON_HARD, ids=["a", "b", "c"])
+def test_a_stand_on_ship_that_acts_keeps_clear_of_a_target_running_beside_it(case, plant, monkeypatch):
+    """Once a stand-on ship acts (Rule 17(b)) its engagement with the target is kept while the
+    target is inside the passing distance (2 L) and not yet released by the rules, and the ship
+    slows to half the path speed while the range closes (ours, Rules 8(e), 17(b);
+    ObstacleField._within_pass, _slows_for_stand_on), the course hold takes no step of more
+    than a quarter turn as a turn further to its side (HOLD_STEP_MAX_RAD), and the field corrects
+    the first course of the turn back that leads into the target (ObstacleField._swept_course).
+    It passes clear: no collision, no closer than 1 L, the manoeuvre to starboard (Rule 17(c)).
+    Without the four, every member collides (five of the six) or passes closer than 1 L on this
+    plant for at least one of the controllers:
+    released as the range opened beside the target, or with the held course wrapped round, the
+    guidance turned the ship back across its bow; turned alone, the target crossed the way the
+    slow hull turned."""
+    import numpy as np
+    from shipgnc.controllers import obstacle_field
+    from shipgnc.controllers.design import make_designed_controller
+    from shipgnc.controllers.obstacle_field import ObstacleField
+    sc = _stand_on(case, plant)
+    makers = [lambda: make_designed_controller("vf-smc", sc), lambda: make_controller("los-smc-vo", sc)]
+    for make in makers:
+        r = simulate(sc, make())
+        assert r.arrived and not r.collided, r.message
+        summary = encounter_summary(r)["encounters"][0]
+        assert summary["situation"] == STAND_ON
+        assert summary["min_distance_L"] > 1.0, summary
+        assert summary["turn_side"] == "starboard", summary
+        assert not any(v.startswith("Rule 17(c)") for v in summary["violations"]), summary
+        assert float(np.min(r.clearance_m)) > 0.0
+    with monkeypatch.context() as m:
+        m.setattr(ObstacleField, "_within_pass", lambda self, i, dx, dy: False)
+        m.setattr(ObstacleField, "_slows_for_stand_on", lambda self, *args: False)
+        m.setattr(obstacle_field, "HOLD_STEP_MAX_RAD", math.pi)   # any step to the held side taken
+        m.setattr(ObstacleField, "_swept_course", lambda self, *args: None)
+        worst = [simulate(sc, make()) for make in makers]
+        assert any(r.collided or encounter_summary(r)["encounters"][0]["min_distance_L"] < 1.0 for r in worst), \
+            "the hard member is no longer hard"
+
+
+def test_the_stand_on_engagement_and_slow_down_by_hand():
+    """_within_pass, _slows_for_stand_on and speed_ratio by hand, own ship at the origin heading
+    north at 0.5 m/s, the target 1.5 L off on its starboard bow: inside 2 L and latched stand-on,
+    the engagement is kept (overtaken is a stand-on situation too); at 2.5 L, not latched, or
+    a give-way or head-on target, it is not. Slowing needs the reach rule engaged with a latched
+    crossing stand-on target, a closing range and the target ahead of the own ship at the CPA;
+    speed_ratio is then at most the MPCs' 0.5,
+    also below the settings' slow_speed_ratio when near. The course hold takes a quarter turn
+    or less further to its side, and holds against a larger step (the course wrapping round)."""
+    from shipgnc.controllers.colreg import STAND_ON_SPEED_RATIO
+    from shipgnc.controllers.obstacle_field import AvoidanceSettings, ObstacleField
+    sc = _stand_on(STAND_ON_HARD[0], "paper-tanker")
+    field = ObstacleField(sc.obstacles, AvoidanceSettings.from_mapping({}), L, 0.43)
+    near_xy = (1.5 * L * math.cos(0.5), 1.5 * L * math.sin(0.5))
+    far_xy = (2.5 * L * math.cos(0.5), 2.5 * L * math.sin(0.5))
+    assert not field._within_pass(0, *near_xy)          # not latched
+    for situation, kept in ((STAND_ON, True), (OVERTAKEN, True), (GIVE_WAY, False), (HEAD_ON, False)):
+        field.colreg.latched[0] = situation
+        assert field._within_pass(0, *near_xy) is kept
+        assert not field._within_pass(0, *far_xy)
+    # (ConfP, Gaussian, centre m, VO velocity m/s); the slow-down reads the target's own velocity,
+    # 0.525 m/s on 68.5 deg: closing from the starboard bow and ahead at the CPA, closing from
+    # the port quarter and astern at the CPA, or on the port bow and opening
+    closing = [(None, None, near_xy, (0.0, 0.0))]
+    astern = [(None, None, (-1.0, -4.0), (0.0, 0.0))]
+    opening = [(None, None, (-near_xy[0], near_xy[1]), (0.0, 0.0))]
+    field.colreg.latched[0] = STAND_ON
+    assert not field._slows_for_stand_on(0.0, 0.0, 0.5, 0.0, closing, 0.0)   # not engaged
+    field.engaged[0] = 1.0
+    assert field._slows_for_stand_on(0.0, 0.0, 0.5, 0.0, closing, 0.0)
+    assert not field._slows_for_stand_on(0.0, 0.0, 0.5, 0.0, astern, 0.0)
+    assert not field._slows_for_stand_on(0.0, 0.0, 0.5, 0.0, opening, 0.0)
+    field.colreg.latched[0] = OVERTAKEN
+    assert not field._slows_for_stand_on(0.0, 0.0, 0.5, 0.0, closing, 0.0)
+    field.slowing = False
+    assert field.speed_ratio(False) == 1.0 and field.speed_ratio(True) == field.settings.slow_speed_ratio
+    field.slowing = True
+    assert field.speed_ratio(False) == STAND_ON_SPEED_RATIO == 0.5
+    slow = ObstacleField(sc.obstacles, AvoidanceSettings.from_mapping({"slow_speed_ratio": 0.3}), L, 0.43)
+    slow.slowing = True
+    assert slow.speed_ratio(True) == 0.3
+    # the hold: a step of a quarter turn or less to the held side is taken, a larger one held
+    field.colreg.latched[0] = STAND_ON
+    assert field._hold_for_ships(0.0, 0.5, 0.0, 0.0, 0.5, 0.0, closing) == 0.5
+    assert field._hold_for_ships(0.0, 0.5 + 1.5, 0.0, 0.0, 0.5, 0.0, closing) == 2.0
+    assert field._hold_for_ships(0.0, 2.0 + 1.7, 0.0, 0.0, 0.5, 0.0, closing) == pytest.approx(2.0)
+
+
+def test_the_turn_sweep_finds_the_first_course_of_a_turn_that_leads_into_a_target_ship():
+    """_swept_course by hand: own ship at the origin heading north at 0.5 m/s, a target of the own
+    size 3 L to starboard sailing north at the same speed (beside it, no risk along the present
+    course). A turn to starboard towards it (chi_v = 90 deg) meets its ConfP within the horizon
+    on the way: the first such course is returned, a multiple of 5 deg between 0 and 90 deg whose
+    relative velocity enters the ConfP and the courses before it do not; the same turn to port
+    (away), a turn under 5 deg, or no target ship gives None."""
+    from shipgnc.controllers.obstacle_field import SWEEP_STEP_RAD, AvoidanceSettings, ObstacleField
+    from shipgnc.controllers.velocity_obstacle import time_to_enter
+    from shipgnc.core.scenario import parse_scenario
+    beside = {"shape": "ship", "length_m": L, "beam_m": 0.43, "speed_mps": 0.5, "center_m": [0.0, 3 * L],
+              "heading_deg": 0.0}
+    sc = parse_scenario({"name": "beside", "duration_s": 100.0, "ship": {"model": "paper-tanker"},
+                         "initial": {"position_m": [0, 0], "heading_deg": 0, "speed_mps": 0.5},
+                         "path": {"waypoints_m": [[0, 0], [100, 0]], "speed_mps": 0.5}, "obstacles": [beside]})
+    field = ObstacleField(sc.obstacles, AvoidanceSettings.from_mapping({}), L, 0.43)
+    placed, horizon = field.at(0.0), field.horizon_m / 0.5
+    dom, _, _, (ox, oy) = placed[0]
+
+    def enters(c):
+        return time_to_enter(dom, 0.0, 0.0, 0.5 * math.cos(c) - ox, 0.5 * math.sin(c) - oy) <= horizon
+    assert not enters(0.0)                                   # beside it: no risk on the present course
+    c = field._swept_course(0.0, math.radians(90.0), 0.0, 0.0, 0.5, placed, horizon)
+    assert c is not None and 0.0 < c <= math.radians(90.0) and enters(c)
+    k = round(c / SWEEP_STEP_RAD)
+    assert c == pytest.approx(k * SWEEP_STEP_RAD) and not any(enters(j * SWEEP_STEP_RAD) for j in range(1, k))
+    assert field._swept_course(0.0, math.radians(-90.0), 0.0, 0.0, 0.5, placed, horizon) is None
+    assert field._swept_course(0.0, math.radians(4.0), 0.0, 0.0, 0.5, placed, horizon) is None
+    static = parse_scenario({**{"name": "static", "duration_s": 100.0, "ship": {"model": "paper-tanker"},
+                                "initial": {"position_m": [0, 0], "heading_deg": 0, "speed_mps": 0.5},
+                                "path": {"waypoints_m": [[0, 0], [100, 0]], "speed_mps": 0.5}},
+                             "obstacles": [{"shape": "circle", "center_m": [0.0, 3 * L], "radius_m": 1.0}]})
+    f2 = ObstacleField(static.obstacles, AvoidanceSettings.from_mapping({}), L, 0.43)
+    assert not f2.has_ships and f2._swept_course(0.0, math.radians(90.0), 0.0, 0.0, 0.5, f2.at(0.0), horizon) is None
+
+
+# A give-way crossing (tanker-model, the designed vf-smc; target from the starboard bow on course
+# -30.4 deg at 1.19 times the own speed, on a collision point 29 L ahead) and an overtaking
+# (kvlcc2, the factory vf-smc; target 0.68 times the own speed on course -9.9 deg, 35 L ahead)
+# from the held-out draws of docs/ENCOUNTERS.md, each of which collided before the turn sweep:
+# (plant, controller, own speed m/s, target length m, beam m, speed m/s, centre m, heading deg,
+# path end m, duration s, situation)
+SWEEP_HARD = [("tanker-model", "vf-smc:designed", 0.5, 2.58, 0.43, 0.5973, [-2.862, 43.783], -30.428,
+               134.146, 482.9, GIVE_WAY),
+              ("kvlcc2", "vf-smc", 1.179, 7.0, 1.166667, 0.8035, [82.131, 31.666], -9.858, 411.394, 628.1,
+               OVERTAKING)]
+
+
+@pytest.mark.parametrize("case", SWEEP_HARD, ids=["give-way-crossing", "overtaking"])
+def test_a_ship_turning_back_to_its_path_does_not_turn_into_a_target_ship(case, monkeypatch):
+    """The turn sweep (ours, Rule 8(d); ObstacleField._swept_course): the field corrects the first
+    course on the turn from the own course to the guidance course that leads into a target
+    ship's ConfP. Both members pass clear (no collision, no closer than 1 L) and arrive; without
+    the sweep both collide."""
+    from shipgnc.controllers.design import make_designed_controller
+    from shipgnc.controllers.obstacle_field import ObstacleField
+    from shipgnc.core.scenario import parse_scenario
+    plant, ctrl, speed, length, beam, t_speed, centre, heading, end, duration, situation = case
+    sc = parse_scenario({"name": "sweep", "duration_s": duration, "ship": {"model": plant},
+                         "simulation": {"control_period_s": 0.1},
+                         "initial": {"position_m": [0, 0], "heading_deg": 0, "speed_mps": speed},
+                         "path": {"waypoints_m": [[0, 0], [end, 0]], "speed_mps": speed},
+                         "obstacles": [{"shape": "ship", "length_m": length, "beam_m": beam, "speed_mps": t_speed,
+                                        "center_m": centre, "heading_deg": heading}]})
+
+    def make():
+        name = ctrl.split(":")[0]
+        return make_designed_controller(name, sc) if ctrl.endswith(":designed") else make_controller(name, sc)
+    r = simulate(sc, make())
+    assert r.arrived and not r.collided, r.message
+    summary = encounter_summary(r)["encounters"][0]
+    assert summary["situation"] == situation
+    assert summary["min_distance_L"] > 1.0, summary
+    with monkeypatch.context() as m:
+        m.setattr(ObstacleField, "_swept_course", lambda self, *args: None)
+        assert simulate(sc, make()).collided, "the hard member is no longer hard"
