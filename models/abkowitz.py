@@ -148,6 +148,9 @@ class AbkowitzPlant(SurgeSwayYawObservation, SymbolicPlant):
     current_ned_mps: tuple[float, float] = (0.0, 0.0)
 
     name = "tanker-model"
+    # at u = 0 with the shaft at rest the rudder inflow c is 0, and the effective rudder angle
+    # delta - v'/c' + r'/(2 c') is 0/0: the first step is NaN (the U floor covers the hull terms)
+    starts_at_rest = False
     state_names = ("x", "y", "psi", "u", "v", "r", "delta", "n")
     #: documented ranges of the outline (checked by ``__post_init__`` and campaign plant_params)
     PARAM_RANGES = {"outline_length_m": (0.0, 1000.0, "open"), "outline_beam_m": (0.0, 200.0, "open")}

@@ -73,6 +73,9 @@ class SymbolicPlant(ABC):
 
     #: registry name, e.g. ``"tanker-model"``
     name: str = "plant"
+    #: False for a model that is singular at rest (speed 0 m/s and no propeller race): a
+    #: scenario starting it at ``initial.speed_mps = 0`` is refused (scenario.check_start_clear)
+    starts_at_rest: bool = True
     state_names: tuple[str, ...] = ()
     input_names: tuple[str, ...] = INPUT_NAMES
 

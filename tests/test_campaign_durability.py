@@ -320,6 +320,8 @@ NOMOTO = BASE + '[overrides]\n"scenario.ship.model" = "nomoto"\n'
     (BASE + '[sweep]\n"plant.outline_length_m" = [2.58, 2.58, -100.0]\n', "plant_params.outline_length_m"),
     # a longer hull from plant_params that starts inside an obstacle
     ('scenario = "paper-a"\n[plant_params]\noutline_length_m = 500.0\n', "starts inside"),
+    # a second case at rest on a plant singular there (tanker-model)
+    (BASE + '[sweep]\n"scenario.initial.speed_mps" = [0.5, 0.0]\n', "initial.speed_mps: 0 m/s out of range"),
 ])
 def test_bad_plant_params_exit_2_naming_the_field_before_any_run(tmp_path, text, field):
     out = tmp_path / "never"

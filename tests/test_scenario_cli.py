@@ -155,3 +155,41 @@ def test_an_empty_out_is_refused_not_read_as_no_out(tmp_path, argv, monkeypatch)
     monkeypatch.chdir(tmp_path)
     code, out, err = check_invariant(argv + ["--out", "", "--json"], tmp_path, None, {})
     assert code == 2 and "--out" in err and out == "", err
+
+
+@pytest.mark.parametrize("plant, refused", [("tanker-model", True), ("paper-tanker", True), ("nomoto", False),
+                                            ("esso-osaka-mss", False), ("kvlcc2", False)])
+def test_a_start_at_rest_is_refused_on_a_plant_singular_there_and_runs_elsewhere(plant, refused, tmp_path, capsys):
+    """initial.speed_mps = 0: the Abkowitz plants (tanker-model, paper-tanker) are singular at
+    rest (rudder inflow 0 with the shaft stopped; their first step was NaN) and refuse it, exit
+    2, naming the field and the range, writing nothing; so does --plant onto one of them. The
+    others run from rest with a finite trajectory."""
+    import numpy as np
+    from shipgnc.core.registry import make_plant
+    from shipgnc.core.scenario import check_start_clear
+    text = GOOD[:GOOD.index("[[obstacles]]")].replace('model = "tanker-model"', f'model = "{plant}"').replace(
+        "speed_mps = 0.5\n[path]", "speed_mps = 0.0\n[path]")   # no obstacle: a 325 m hull fits
+    p = tmp_path / "rest.toml"
+    p.write_text(text)
+    out = tmp_path / "out"
+    code = main(["run", str(p), "--out", str(out), "--json"])
+    err = capsys.readouterr().err
+    assert make_plant(plant).starts_at_rest is not refused
+    if refused:
+        assert code == 2 and "initial.speed_mps: 0 m/s out of range" in err and f"for plant {plant}" in err, err
+        assert "(0, " in err and not out.exists()
+    else:
+        assert code == 0, err
+        stem = out / "offset-start-test_vf-smc"
+        result = json.loads(stem.with_suffix(".json").read_text())["metrics"]
+        assert result["success"], result["message"]
+        states = np.genfromtxt(stem.with_suffix(".csv"), delimiter=",", names=True)
+        assert np.all(np.isfinite(states["u"])) and np.all(np.isfinite(states["x"]))
+        with pytest.raises(ScenarioError, match=r"initial\.speed_mps.*\(of --plant tanker-model\)"):
+            check_start_clear(parse_scenario({**_toml(text), "ship": {"model": plant}}),
+                              make_plant("tanker-model"), " of --plant tanker-model")
+
+
+def _toml(text):
+    import tomllib
+    return tomllib.loads(text)

@@ -379,7 +379,9 @@ def _parse_obstacle(o: Any, i: int) -> Obstacle:
 
 
 def check_start_clear(scenario: Scenario, plant=None, why: str = "") -> None:
-    """Refuse a scenario whose hull starts touching an obstacle.
+    """Refuse a scenario whose start the plant cannot run: the hull touching an obstacle, or a
+    start at rest (``initial.speed_mps = 0``) on a plant that is singular there
+    (``plant.starts_at_rest`` False, e.g. tanker-model and paper-tanker).
 
     ``plant`` is the plant that will run (default: the scenario's, built from its name); ``why``
     is added to the message (``" with --plant esso-osaka-mss"``) when the hull is not the
@@ -388,6 +390,10 @@ def check_start_clear(scenario: Scenario, plant=None, why: str = "") -> None:
     from shipgnc.core.registry import make_plant
     if plant is None:
         plant = make_plant(scenario.plant)
+    if not getattr(plant, "starts_at_rest", True) and not scenario.initial_speed_mps > 0.0:
+        raise ScenarioError(f"initial.speed_mps: {scenario.initial_speed_mps:g} m/s out of range for plant "
+                            f"{getattr(plant, 'name', '?')}{' (' + why.strip() + ')' if why else ''}: (0, {MAX_SPEED_MPS:g}] m/s (its model is "
+                            "singular at rest; start it moving, or use nomoto, esso-osaka-mss or kvlcc2)")
     x, y = scenario.initial_position_m
     for i, obs in enumerate(scenario.obstacles):
         c = float(obs.clearance(np.array([x]), np.array([y]), np.array([scenario.initial_heading_rad]),
