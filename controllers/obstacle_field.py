@@ -206,7 +206,9 @@ class ObstacleField:
         self.held_course: float | None = None
         self.held_side = 0.0
         # the give-way turn (Rules 8(b), 14): only with the rules and target ships
-        self.has_ships = self.colreg.enabled and any(o.shape == "ship" and o.is_moving for o in self.obstacles)
+        # the target ships (moving, shape "ship"), whom the rules and the turn sweep are for
+        self.ship_indices = tuple(i for i, o in enumerate(self.obstacles) if o.shape == "ship" and o.is_moving)
+        self.has_ships = self.colreg.enabled and bool(self.ship_indices)
         self.gives_way = self.has_ships and settings.give_way_turn_rad > 0.0
         self.giving_way: set[int] = set()   # the targets the turn acts for, until the rules release them
         self.give_way_offset_m = PATH_OFFSET_L * hull_length_m
@@ -329,11 +331,10 @@ class ObstacleField:
         if n < 1:
             return None
         step = math.copysign(SWEEP_STEP_RAD, turn)
-        ships = [i for i, o in enumerate(self.obstacles) if o.shape == "ship" and o.is_moving]
         for k in range(1, n + 1):
             c = chi + k * step
             vx, vy = U * math.cos(c), U * math.sin(c)
-            for i in ships:
+            for i in self.ship_indices:
                 dom, _, _, (ox, oy) = placed[i]
                 if (_in_bounding_cone(dom, x, y, vx - ox, vy - oy)
                         and time_to_enter(dom, x, y, vx - ox, vy - oy) <= horizon_s):

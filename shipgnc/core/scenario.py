@@ -391,9 +391,10 @@ def check_start_clear(scenario: Scenario, plant=None, why: str = "") -> None:
     if plant is None:
         plant = make_plant(scenario.plant)
     if not getattr(plant, "starts_at_rest", True) and not scenario.initial_speed_mps > 0.0:
-        raise ScenarioError(f"initial.speed_mps: {scenario.initial_speed_mps:g} m/s out of range for plant "
-                            f"{getattr(plant, 'name', '?')}{' (' + why.strip() + ')' if why else ''}: (0, {MAX_SPEED_MPS:g}] m/s (its model is "
-                            "singular at rest; start it moving, or use nomoto, esso-osaka-mss or kvlcc2)")
+        which = f"{getattr(plant, 'name', '?')}" + (f" ({why.strip()})" if why else "")
+        raise ScenarioError(f"initial.speed_mps: {scenario.initial_speed_mps:g} m/s out of range for plant {which}: "
+                            f"(0, {MAX_SPEED_MPS:g}] m/s (its model is singular at rest; start it moving, "
+                            "or use nomoto, esso-osaka-mss or kvlcc2)")
     x, y = scenario.initial_position_m
     for i, obs in enumerate(scenario.obstacles):
         c = float(obs.clearance(np.array([x]), np.array([y]), np.array([scenario.initial_heading_rad]),
