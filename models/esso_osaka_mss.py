@@ -100,6 +100,15 @@ class EssoMSSCoefficients:
     Yrdot: float = 0.0
     CR: float = 0.00226
 
+    #: documented ranges (checked where a table of these fields is read: campaign plant_params).
+    #: Ours, the same as :class:`~shipgnc.models.esso_osaka.EssoOsakaCoefficients`' for the same
+    #: prime-system quantities: the four mass terms (divisors of the equations) positive, every
+    #: other coefficient within +-10, a thousand times the largest of the file (|Yrrv| = 0.045)
+    PARAM_RANGES = {**{name: (-10.0, 10.0) for name in (
+        "Xvr_plus_m", "Yv", "Yr", "Nv", "Nr", "Nd", "N0", "Nrrv", "Xee", "Xvvrr", "Neee", "Yrrv", "rend1",
+        "rend2", "rend3", "Xvv", "Xrr", "Y0", "Yd", "Yeee", "Nvdot", "Yrdot", "CR")},
+        **{name: (0.0, 10.0, "open") for name in ("m", "m_minus_Yvdot", "Iz_minus_Nrdot", "m_minus_Xudot")}}
+
 
 @dataclass(frozen=True)
 class EssoMSSParticulars:
@@ -117,6 +126,14 @@ class EssoMSSParticulars:
     KT: float = 0.59
     k: float = 0.95
     Umax: float = 16 * KNOT  # used in the Coriolis terms (quirk)
+
+    #: documented ranges (campaign plant_params), ours: those of
+    #: :class:`~shipgnc.models.esso_osaka.HullParticulars` for the same particulars (the plant
+    #: divides by L, T, Ar, D and Umax), a block coefficient in (0, 1] and Umax up to 50 m/s
+    PARAM_RANGES = {"L": (0.0, 1000.0, "open"), "B": (0.0, 200.0, "open"), "T": (0.0, 100.0, "open"),
+                    "Cb": (0.0, 1.0, "open"), "Ar": (0.0, 1e4, "open"), "xg_m": (-500.0, 500.0),
+                    "rho": (0.0, 2000.0, "open"), "w": (0.0, 0.95), "D": (0.0, 50.0, "open"),
+                    "KT": (0.0, 5.0, "open"), "k": (0.0, 5.0), "Umax": (0.0, 50.0, "open")}
 
     def scaled(self, scale: float) -> "EssoMSSParticulars":
         """Froude-scaled copy (lengths / lambda, speeds / sqrt(lambda))."""

@@ -109,6 +109,29 @@ class KVLCC2Coefficients:
     kappa: float = 0.50
     f_alpha: float = 2.747   # 6.13 Lambda / (Lambda + 2.25), Lambda = 1.827
 
+    #: documented ranges (checked where a table of these fields is read: campaign plant_params).
+    #: Ours, not the paper's: dimensions as :class:`~shipgnc.models.esso_osaka.HullParticulars`
+    #: (the plant divides by L, d, D, HR and the mass); added masses, resistance and the
+    #: rudder-inflow factors not negative; the thrust deduction tP, the wake fraction wP0 and
+    #: the rudder's deduction tR in [0, 0.95] (1 - tP, 1 - wP0 and 1 - tR scale the thrust, the
+    #: propeller inflow and the rudder's surge force: none may vanish or turn); k0 > 0 (the thrust curve's intercept: the self-propulsion point is a root of
+    #: k0 J^2 + ...); positions x'_P, x'_H, x'_R within a hull length of midship, l'_R within
+    #: two; every other hull derivative within +-10, about six times the largest of the tables
+    #: (|Y'_vvv| = 1.607)
+    PARAM_RANGES = {"L": (0.0, 1000.0, "open"), "B": (0.0, 200.0, "open"), "d": (0.0, 100.0, "open"),
+                    "nabla": (0.0, 1e7, "open"), "xG": (-500.0, 500.0), "Cb": (0.0, 1.0, "open"),
+                    "D": (0.0, 50.0, "open"), "HR": (0.0, 100.0, "open"), "AR": (0.0, 1e4, "open"),
+                    "kzz": (0.0, 1.0, "open"), "mx": (0.0, 10.0), "my": (0.0, 10.0), "Jz": (0.0, 10.0),
+                    "R0": (0.0, 10.0),
+                    **{name: (-10.0, 10.0) for name in (
+                        "Xvv", "Xvr", "Xrr", "Xvvvv", "Yv", "Yr", "Yvvv", "Yvvr", "Yvrr", "Yrrr",
+                        "Nv", "Nr", "Nvvv", "Nvvr", "Nvrr", "Nrrr", "k1", "k2")},
+                    "tP": (0.0, 0.95), "wP0": (0.0, 0.95), "tR": (0.0, 0.95), "k0": (0.0, 10.0, "open"),
+                    "xP": (-1.0, 1.0), "xH": (-1.0, 1.0), "xR": (-1.0, 1.0), "lR": (-2.0, 2.0),
+                    "C1": (0.0, 10.0), "C2_pos": (0.0, 10.0), "C2_neg": (0.0, 10.0), "aH": (0.0, 10.0),
+                    "gammaR_neg": (0.0, 10.0), "gammaR_pos": (0.0, 10.0), "eps": (0.0, 10.0, "open"),
+                    "kappa": (0.0, 10.0), "f_alpha": (0.0, 20.0, "open")}
+
     @property
     def eta(self) -> float:
         return self.D / self.HR

@@ -320,6 +320,14 @@ NOMOTO = BASE + '[overrides]\n"scenario.ship.model" = "nomoto"\n'
     (BASE + '[sweep]\n"plant.outline_length_m" = [2.58, 2.58, -100.0]\n', "plant_params.outline_length_m"),
     # a longer hull from plant_params that starts inside an obstacle
     ('scenario = "paper-a"\n[plant_params]\noutline_length_m = 500.0\n', "starts inside"),
+    # nested coefficient tables of the MSS Esso Osaka and the KVLCC2 (fuzz: math domain error rows)
+    (BASE + '[overrides]\n"scenario.ship.model" = "kvlcc2"\n[plant_params]\ncoefficients = {L = -3.0}\n',
+     "plant_params.coefficients.L: -3.0 out of range in (0, 1000]"),
+    (BASE + '[overrides]\n"scenario.ship.model" = "esso-osaka-mss"\n[plant_params]\nparticulars_full = {D = 0.0}\n',
+     "plant_params.particulars_full.D: 0.0 out of range"),
+    # each value in range, together no self-propulsion point: refused before the first run
+    (BASE + '[overrides]\n"scenario.ship.model" = "kvlcc2"\n[sweep]\n"plant.coefficients.k2" = [-0.1385, 5.0]\n',
+     "case 1 ({\"plant.coefficients.k2\":5.0}): initial.speed_mps: plant kvlcc2 (of these plant_params) has no steady start"),
     # a second case at rest on a plant singular there (tanker-model)
     (BASE + '[sweep]\n"scenario.initial.speed_mps" = [0.5, 0.0]\n', "initial.speed_mps: 0 m/s out of range"),
 ])

@@ -4,6 +4,7 @@ Degrees appear only in names ending ``_deg``; everything else is SI.
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import threading
 
@@ -305,14 +306,24 @@ def summarize(result) -> dict:
     undefined (:func:`metric_notes`); outcomes are kept apart: ``success`` (no numerical or
     controller failure), ``arrived`` and ``collided``.
     """
-    return _summary(result, heading_lag_s(result))
+    with _quiet((result,)):
+        return _summary(result, heading_lag_s(result))
 
 
 def summarize_many(results) -> list[dict]:
     """:func:`summarize` of every result, the heading lags searched together
     (:func:`heading_lags_s`): the rows of a campaign's batch."""
     results = list(results)
-    return [_summary(r, lag) for r, lag in zip(results, heading_lags_s(results))]
+    with _quiet(results):
+        return [_summary(r, lag) for r, lag in zip(results, heading_lags_s(results))]
+
+
+def _quiet(results):
+    """No floating-point warnings while a diverged run is summarised: its trajectory keeps the
+    first bad row (inf or NaN; the status and message say so), whose metrics are inf or NaN."""
+    if any(r.status == "diverged" for r in results):
+        return np.errstate(all="ignore")
+    return contextlib.nullcontext()
 
 
 def _summary(result, heading_lag: float) -> dict:
@@ -320,6 +331,7 @@ def _summary(result, heading_lag: float) -> dict:
     ye = result.cross_track_m
     rate = rudder_rate_rad_s(result)
     meta = result.metadata
+    rms_ye = float(np.sqrt(np.mean(ye ** 2)))
     min_clear = float(np.min(result.clearance_m)) if result.clearance_m.size else None
     out = {
         "scenario": meta.get("scenario", {}).get("name"),
@@ -334,7 +346,7 @@ def _summary(result, heading_lag: float) -> dict:
         "path_length_m": path_length_m(result),
         "max_abs_cross_track_m": float(np.max(np.abs(ye))),
         "final_abs_cross_track_m": float(abs(ye[-1])),
-        "rms_cross_track_m": float(np.sqrt(np.mean(ye ** 2))),
+        "rms_cross_track_m": rms_ye,
         "convergence_time_s": convergence_time_s(result),
         "overshoot_m": overshoot_m(result),
         "min_clearance_m": min_clear,

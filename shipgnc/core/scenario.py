@@ -395,6 +395,7 @@ def check_start_clear(scenario: Scenario, plant=None, why: str = "") -> None:
         raise ScenarioError(f"initial.speed_mps: {scenario.initial_speed_mps:g} m/s out of range for plant {which}: "
                             f"(0, {MAX_SPEED_MPS:g}] m/s (its model is singular at rest; start it moving, "
                             "or use nomoto, esso-osaka-mss or kvlcc2)")
+    _check_start_finite(scenario, plant, why)
     x, y = scenario.initial_position_m
     for i, obs in enumerate(scenario.obstacles):
         c = float(obs.clearance(np.array([x]), np.array([y]), np.array([scenario.initial_heading_rad]),
@@ -402,6 +403,32 @@ def check_start_clear(scenario: Scenario, plant=None, why: str = "") -> None:
         if c <= 0.0:
             raise ScenarioError(f"initial.position_m: the hull{why} starts inside obstacles[{i}] "
                                 f"(clearance {c:.3f} m); move the start or the obstacle")
+
+
+def _check_start_finite(scenario: Scenario, plant, why: str = "") -> None:
+    """Refuse a start the plant's equations cannot evaluate: its start state (the shaft at the
+    self-propulsion point of ``initial.speed_mps``) and the derivatives there, rudder amidships,
+    must be finite numbers. A parameter set whose every value lies in its range can still make
+    the model singular (a thrust curve without a self-propulsion point, a zero divisor): it is
+    named here, before a run, rather than as a NaN at the first step."""
+    which = f"{getattr(plant, 'name', '?')}" + (f" ({why.strip()})" if why else "")
+    speed = scenario.initial_speed_mps
+    try:
+        with np.errstate(all="ignore"):
+            x0 = np.asarray(plant.initial_state(*scenario.initial_position_m, scenario.initial_heading_rad, speed,
+                                                scenario.initial_yaw_rate_rad_s), dtype=float).ravel()
+            u0 = np.zeros(plant.nu)
+            if plant.nu > 1:
+                u0[1] = float(plant.propeller_for_speed(speed))
+            dx = plant.derivatives(0.0, x0, u0)
+    except (ArithmeticError, ValueError, RuntimeError) as exc:
+        raise ScenarioError(f"initial.speed_mps: plant {which} has no steady start at {speed:g} m/s "
+                            f"({type(exc).__name__}: {exc}); check the plant's parameters") from None
+    if not (np.all(np.isfinite(x0)) and np.all(np.isfinite(u0)) and np.all(np.isfinite(dx))):
+        bad = [n for n, v in zip(getattr(plant, "state_names", ()), dx) if not np.isfinite(v)]
+        raise ScenarioError(f"initial.speed_mps: plant {which} gives non-finite values at its start at {speed:g} m/s "
+                            f"(start state {np.round(x0, 6).tolist()}, shaft {u0[-1]:g} rev/s"
+                            + (f", derivative of {', '.join(bad)}" if bad else "") + "); check the plant's parameters")
 
 
 def load_scenario(ref: str | Path) -> Scenario:

@@ -18,6 +18,7 @@ does not depend on either.
 """
 from __future__ import annotations
 
+import contextlib
 import functools
 import importlib.metadata
 import itertools
@@ -120,7 +121,13 @@ def simulate(scenario: Scenario, controller, plant=None, *, seed: int | None = 0
     nxt_mv, cur_mv = xb_mv, xa_mv
     for k in range(n_steps):
         t = k * h
-        obs = observe(cur)
+        try:
+            obs = observe(cur)
+        except (ValueError, OverflowError):   # math.cos(inf): a diverged state, which finish_run reports
+            if all(map(isfinite, cur)):
+                raise
+            last = k
+            break
         try:
             command, info = controller(t, obs)
         except Exception as exc:  # reported, never hidden
@@ -236,11 +243,14 @@ def finish_run(scenario: Scenario, plant, states: np.ndarray, commands: np.ndarr
         status, success = "diverged", False
         message = (f"numerical failure: state not finite or diverging at t={times[cut]:.2f} s "
                    f"({'NaN/inf' if not np.all(np.isfinite(states[cut])) else 'exceeds limits'})")
+    # a diverged run's rows (inf, NaN) are measured without floating-point warnings: its status says it
+    quiet = np.errstate(all="ignore") if cut is not None else contextlib.nullcontext()
     clearance = np.zeros((n, len(scenario.obstacles)))
-    for j, obs_j in enumerate(scenario.obstacles):
-        # each sample against the obstacle's pose at the same instant (moving obstacles, ships)
-        clearance[:, j] = obs_j.clearance(observed["x"], observed["y"], observed["psi"],
-                                          plant.hull_length_m, plant.hull_beam_m, t=times)
+    with quiet:
+        for j, obs_j in enumerate(scenario.obstacles):
+            # each sample against the obstacle's pose at the same instant (moving obstacles, ships)
+            clearance[:, j] = obs_j.clearance(observed["x"], observed["y"], observed["psi"],
+                                              plant.hull_length_m, plant.hull_beam_m, t=times)
     if clearance.size:
         with np.errstate(invalid="ignore"):
             hit = np.any(clearance <= 0.0, axis=1)
@@ -258,7 +268,8 @@ def finish_run(scenario: Scenario, plant, states: np.ndarray, commands: np.ndarr
         info = {k: v[:keep] for k, v in info.items()}
         clearance = clearance[:keep]
 
-    cross = path.cross_track_array(observed["x"], observed["y"])
+    with (np.errstate(all="ignore") if status == "diverged" else contextlib.nullcontext()):
+        cross = path.cross_track_array(observed["x"], observed["y"])
     metadata: dict[str, Any] = {
         "scenario": scenario.to_dict(),
         "controller": controller_name,
