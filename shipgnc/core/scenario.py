@@ -387,15 +387,18 @@ def check_start_clear(scenario: Scenario, plant=None, why: str = "") -> None:
     is added to the message (``" with --plant esso-osaka-mss"``) when the hull is not the
     scenario's own.
     """
-    from shipgnc.core.registry import make_plant
+    from shipgnc.core.registry import make_plant, plant_factory
     if plant is None:
         plant = make_plant(scenario.plant)
+        owner = plant_factory(scenario.plant)   # the default of a name: one probe a factory and start
+    else:
+        owner = plant
     if not getattr(plant, "starts_at_rest", True) and not scenario.initial_speed_mps > 0.0:
         which = f"{getattr(plant, 'name', '?')}" + (f" ({why.strip()})" if why else "")
         raise ScenarioError(f"initial.speed_mps: {scenario.initial_speed_mps:g} m/s out of range for plant {which}: "
                             f"(0, {MAX_SPEED_MPS:g}] m/s (its model is singular at rest; start it moving, "
                             "or use nomoto, esso-osaka-mss or kvlcc2)")
-    _check_start_finite(scenario, plant, why)
+    _check_start_finite(scenario, plant, why, owner)
     x, y = scenario.initial_position_m
     for i, obs in enumerate(scenario.obstacles):
         c = float(obs.clearance(np.array([x]), np.array([y]), np.array([scenario.initial_heading_rad]),
@@ -405,14 +408,27 @@ def check_start_clear(scenario: Scenario, plant=None, why: str = "") -> None:
                                 f"(clearance {c:.3f} m); move the start or the obstacle")
 
 
-def _check_start_finite(scenario: Scenario, plant, why: str = "") -> None:
+#: starts found finite: id(owner) -> (weak reference to owner, {(speed, yaw rate)}), so that a
+#: campaign parsing thousands of cases on one plant evaluates each start once (a campaign's
+#: cases share their plant objects: build_plant memoises them)
+_FINITE_STARTS: dict[int, tuple] = {}
+
+
+def _check_start_finite(scenario: Scenario, plant, why: str = "", owner=None) -> None:
     """Refuse a start the plant's equations cannot evaluate: its start state (the shaft at the
     self-propulsion point of ``initial.speed_mps``) and the derivatives there, rudder amidships,
     must be finite numbers. A parameter set whose every value lies in its range can still make
     the model singular (a thrust curve without a self-propulsion point, a zero divisor): it is
-    named here, before a run, rather than as a NaN at the first step."""
-    which = f"{getattr(plant, 'name', '?')}" + (f" ({why.strip()})" if why else "")
+    named here, before a run, rather than as a NaN at the first step. ``owner`` (the plant, or
+    the factory of a default plant) keys the memo of starts already found finite."""
+    import weakref
     speed = scenario.initial_speed_mps
+    start = (speed, scenario.initial_yaw_rate_rad_s)
+    owner = plant if owner is None else owner
+    known = _FINITE_STARTS.get(id(owner))
+    if known is not None and known[0]() is owner and start in known[1]:
+        return
+    which = f"{getattr(plant, 'name', '?')}" + (f" ({why.strip()})" if why else "")
     try:
         with np.errstate(all="ignore"):
             x0 = np.asarray(plant.initial_state(*scenario.initial_position_m, scenario.initial_heading_rad, speed,
@@ -429,6 +445,16 @@ def _check_start_finite(scenario: Scenario, plant, why: str = "") -> None:
         raise ScenarioError(f"initial.speed_mps: plant {which} gives non-finite values at its start at {speed:g} m/s "
                             f"(start state {np.round(x0, 6).tolist()}, shaft {u0[-1]:g} rev/s"
                             + (f", derivative of {', '.join(bad)}" if bad else "") + "); check the plant's parameters")
+    try:
+        ref = weakref.ref(owner)
+    except TypeError:   # an owner that cannot be referenced weakly is probed every time
+        return
+    if known is None or known[0]() is not owner:
+        if len(_FINITE_STARTS) > 256:
+            _FINITE_STARTS.clear()
+        known = _FINITE_STARTS[id(owner)] = (ref, set())
+    if len(known[1]) < 100_000:
+        known[1].add(start)
 
 
 def load_scenario(ref: str | Path) -> Scenario:
