@@ -5,8 +5,10 @@ The situation of each target ship comes from the kernel's rule set
 docs/ENCOUNTERS.md); this module turns it into what the guidance and the MPCs need:
 
 * ``side``: +1 forces the avoidance to starboard (head-on, Rule 14(a); crossing give-way, Rules
-  15-16, where a starboard turn passes astern of the stand-on ship); None keeps the geometric
-  side (overtaking, Rule 13 lets the overtaking ship pass either side; a stand-on ship once it
+  15-16, where a starboard turn passes astern of the stand-on ship); an overtaken ship that acts
+  turns the way a converging overtaker drifts, away from it (``OVERTAKEN_TURN_AWAY``, ours, Rule
+  17(b)); None keeps the geometric side (overtaking, Rule 13 lets the overtaking ship pass either
+  side, though a drifting target is passed astern of its motion; a crossing stand-on ship once it
   acts, Rule 17(b): the action that best aids to avoid collision; no risk).
 * ``act``: False while the own ship must keep its course and speed (stand-on, Rule 17(a)(i)),
   until the range falls below the stage-3 range (7 L, Rule 17(a)(ii): the stand-on ship may act
@@ -42,7 +44,8 @@ import json
 import math
 from dataclasses import dataclass
 
-from shipgnc.core.encounters import (DEFAULT_THRESHOLDS, GIVE_WAY, GIVE_WAY_SITUATIONS, HEAD_ON, OVERTAKING, SAFE,
+from shipgnc.core.encounters import (DEFAULT_THRESHOLDS, GIVE_WAY, GIVE_WAY_SITUATIONS, HEAD_ON, OVERTAKEN, OVERTAKING,
+                                     SAFE,
                                      SITUATIONS,
                                      STAND_ON, STAND_ON_SITUATIONS, ColregThresholds, bearings_deg, classify, cpa,
                                      last_moment_s, stand_on_may_act)
@@ -51,6 +54,10 @@ from shipgnc.core.encounters import (DEFAULT_THRESHOLDS, GIVE_WAY, GIVE_WAY_SITU
 #: side it drifts away from (ours; Rule 13 leaves the side to the overtaking ship); below it the
 #: own course's own swing would pick the side, and the geometric side stays
 OVERTAKE_DRIFT_DEG = 10.0
+#: an overtaken ship that acts turns the way a converging overtaker drifts (away from it), when
+#: the overtaker's course differs from the own by more than OVERTAKE_DRIFT_DEG (ours, Rule 17(b);
+#: False: the geometric side, as before; docs/ENCOUNTERS.md)
+OVERTAKEN_TURN_AWAY = True
 #: starboard offset of the path an MPC tracks while it gives way (head-on, crossing), own lengths (ours)
 PATH_OFFSET_L = 3.0
 #: speed reference ratio of an MPC whose stand-on target is close enough to act on, and of the
@@ -159,7 +166,16 @@ class ColregPolicy:
             drift = math.remainder(tgt_course_rad - own_course_rad, math.tau)   # + : drifting to starboard
             if abs(drift) > math.radians(OVERTAKE_DRIFT_DEG):
                 return ColregDecision(situation, -1.0 if drift > 0.0 else 1.0, True)
-        return decision_for(situation, rng, L, self.th, duty_elsewhere=duty or key in self.acting)
+        decision = decision_for(situation, rng, L, self.th, duty_elsewhere=duty or key in self.acting)
+        if situation == OVERTAKEN and decision.act and OVERTAKEN_TURN_AWAY:
+            # an overtaken ship that acts (Rule 17(a)(ii), (b)) turns the way a converging
+            # overtaker drifts, away from it: the overtaker's relative motion then runs along the
+            # own ship's side. The geometric side often turned towards it, across its track, and a
+            # fast overtaker (1.8 times the own speed) hit the turning ship (docs/ENCOUNTERS.md)
+            drift = math.remainder(tgt_course_rad - own_course_rad, math.tau)   # + : drifting to starboard
+            if abs(drift) > math.radians(OVERTAKE_DRIFT_DEG):
+                return ColregDecision(situation, 1.0 if drift > 0.0 else -1.0, True)
+        return decision
 
 
 def decision_for(situation: str, range_m: float, length_m: float,

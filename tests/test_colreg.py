@@ -531,3 +531,62 @@ def test_a_ship_turning_back_to_its_path_does_not_turn_into_a_target_ship(case, 
     with monkeypatch.context() as m:
         m.setattr(ObstacleField, "_swept_course", lambda self, *args: None)
         assert simulate(sc, make()).collided, "the hard member is no longer hard"
+
+
+def test_an_overtaken_ship_that_acts_turns_away_from_a_converging_overtaker(monkeypatch):
+    """ColregPolicy.decide by hand, own ship at the origin heading north at 0.5 m/s: an overtaker
+    at 0.9 m/s on the starboard quarter converging at 25 deg (drifting to port), inside the
+    stand-on action range (7 L), gives the port side (the way it drifts, away from it); its mirror
+    on the port quarter the starboard side. Converging at 5 deg (under OVERTAKE_DRIFT_DEG) keeps
+    the geometric side (None); outside 7 L the own ship stands on; with OVERTAKEN_TURN_AWAY off
+    the geometric side is back."""
+    from shipgnc.controllers import colreg
+    cases = [((-4 * L, 4 * L), -25.0, -1.0), ((-4 * L, -4 * L), 25.0, 1.0), ((-5 * L, 0.6 * L), -5.0, None)]
+    for xy, heading, side in cases:
+        dec = ColregPolicy(L).decide(0, (0.0, 0.0), 0.0, 0.5, xy, math.radians(heading), 0.9, L)
+        assert dec.situation == OVERTAKEN and dec.act, dec
+        assert dec.side == side, (xy, heading, dec)
+    far = ColregPolicy(L).decide(0, (0.0, 0.0), 0.0, 0.5, (-6 * L, 6 * L), math.radians(-25.0), 0.9, L)
+    assert far.situation == OVERTAKEN and not far.act
+    monkeypatch.setattr(colreg, "OVERTAKEN_TURN_AWAY", False)
+    dec = ColregPolicy(L).decide(0, (0.0, 0.0), 0.0, 0.5, (-4 * L, 4 * L), math.radians(-25.0), 0.9, L)
+    assert dec.act and dec.side is None
+
+
+# Overtaken members (own ship north; an overtaker of the own size at 1.5-1.9 times the own speed
+# from a quarter, converging at 20-28 deg on a collision point 24-38 L ahead): held-out draws of
+# docs/ENCOUNTERS.md that collided for every controller before the overtaken ship turned away:
+# (plant, own speed m/s, target length m, beam m, speed m/s, centre m, heading deg, path end m, duration s)
+OVERTAKEN_AWAY_HARD = [("kvlcc2", 1.179, 7.0, 1.166667, 2.1132, [-104.253, 127.135], -25.461, 330.051, 503.9),
+                  ("paper-tanker", 0.5, 2.58, 0.43, 0.9567, [-68.813, -88.127], 28.048, 159.116, 572.8),
+                  ("tanker-model", 0.5, 2.58, 0.43, 0.8896, [-56.319, 67.966], -25.027, 151.373, 544.9)]
+
+
+@pytest.mark.parametrize("case", OVERTAKEN_AWAY_HARD, ids=["kvlcc2-starboard-quarter", "paper-tanker-port-quarter",
+                                                      "tanker-model-starboard-quarter"])
+def test_an_overtaken_ship_keeps_clear_of_a_fast_converging_overtaker(case, monkeypatch):
+    """Rule 17(a)(ii), (b) for an overtaken ship (ours: colreg.OVERTAKEN_TURN_AWAY): it stands on
+    until the overtaker is inside 7 L, then turns the way the overtaker drifts, away from it. Each
+    member passes clear (no collision, no closer than 1 L) with the factory vf-smc and with
+    los-smc-vo, turning to the side away from the overtaker, and arrives; with the geometric side
+    (the rule off) each collides for at least one of them."""
+    from shipgnc.controllers import colreg
+    from shipgnc.core.scenario import parse_scenario
+    plant, speed, length, beam, t_speed, centre, heading, end, duration = case
+    sc = parse_scenario({"name": "overtaken", "duration_s": duration, "ship": {"model": plant},
+                         "simulation": {"control_period_s": 0.1},
+                         "initial": {"position_m": [0, 0], "heading_deg": 0, "speed_mps": speed},
+                         "path": {"waypoints_m": [[0, 0], [end, 0]], "speed_mps": speed},
+                         "obstacles": [{"shape": "ship", "length_m": length, "beam_m": beam, "speed_mps": t_speed,
+                                        "center_m": centre, "heading_deg": heading}]})
+    away = "port" if centre[1] > 0 else "starboard"
+    for ctrl in ("vf-smc", "los-smc-vo"):
+        r = simulate(sc, make_controller(ctrl, sc))
+        assert r.arrived and not r.collided, (ctrl, r.message)
+        summary = encounter_summary(r)["encounters"][0]
+        assert summary["situation"] == OVERTAKEN
+        assert summary["min_distance_L"] > 1.0, (ctrl, summary)
+        assert summary["turn_side"] == away, (ctrl, summary)
+    monkeypatch.setattr(colreg, "OVERTAKEN_TURN_AWAY", False)
+    assert any(simulate(sc, make_controller(ctrl, sc)).collided for ctrl in ("vf-smc", "los-smc-vo")), \
+        "the hard member is no longer hard"
