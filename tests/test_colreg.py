@@ -503,6 +503,18 @@ SWEEP_HARD = [("tanker-model", "vf-smc:designed", 0.5, 2.58, 0.43, 0.5973, [-2.8
                OVERTAKING)]
 
 
+def _one_target(name, plant, speed, length, beam, t_speed, centre, heading, end, duration):
+    """The own ship at the origin heading north at ``speed`` (m/s) along a straight path to
+    ``end`` (m), one target ship (length, beam m; speed m/s; centre m; heading deg)."""
+    from shipgnc.core.scenario import parse_scenario
+    return parse_scenario({"name": name, "duration_s": duration, "ship": {"model": plant},
+                           "simulation": {"control_period_s": 0.1},
+                           "initial": {"position_m": [0, 0], "heading_deg": 0, "speed_mps": speed},
+                           "path": {"waypoints_m": [[0, 0], [end, 0]], "speed_mps": speed},
+                           "obstacles": [{"shape": "ship", "length_m": length, "beam_m": beam, "speed_mps": t_speed,
+                                          "center_m": centre, "heading_deg": heading}]})
+
+
 @pytest.mark.parametrize("case", SWEEP_HARD, ids=["give-way-crossing", "overtaking"])
 def test_a_ship_turning_back_to_its_path_does_not_turn_into_a_target_ship(case, monkeypatch):
     """The turn sweep (ours, Rule 8(d); ObstacleField._swept_course): the field corrects the first
@@ -511,14 +523,8 @@ def test_a_ship_turning_back_to_its_path_does_not_turn_into_a_target_ship(case, 
     the sweep both collide."""
     from shipgnc.controllers.design import make_designed_controller
     from shipgnc.controllers.obstacle_field import ObstacleField
-    from shipgnc.core.scenario import parse_scenario
     plant, ctrl, speed, length, beam, t_speed, centre, heading, end, duration, situation = case
-    sc = parse_scenario({"name": "sweep", "duration_s": duration, "ship": {"model": plant},
-                         "simulation": {"control_period_s": 0.1},
-                         "initial": {"position_m": [0, 0], "heading_deg": 0, "speed_mps": speed},
-                         "path": {"waypoints_m": [[0, 0], [end, 0]], "speed_mps": speed},
-                         "obstacles": [{"shape": "ship", "length_m": length, "beam_m": beam, "speed_mps": t_speed,
-                                        "center_m": centre, "heading_deg": heading}]})
+    sc = _one_target("sweep", plant, speed, length, beam, t_speed, centre, heading, end, duration)
 
     def make():
         name = ctrl.split(":")[0]
@@ -571,14 +577,8 @@ def test_an_overtaken_ship_keeps_clear_of_a_fast_converging_overtaker(case, monk
     los-smc-vo, turning to the side away from the overtaker, and arrives; with the geometric side
     (the rule off) each collides for at least one of them."""
     from shipgnc.controllers import colreg
-    from shipgnc.core.scenario import parse_scenario
-    plant, speed, length, beam, t_speed, centre, heading, end, duration = case
-    sc = parse_scenario({"name": "overtaken", "duration_s": duration, "ship": {"model": plant},
-                         "simulation": {"control_period_s": 0.1},
-                         "initial": {"position_m": [0, 0], "heading_deg": 0, "speed_mps": speed},
-                         "path": {"waypoints_m": [[0, 0], [end, 0]], "speed_mps": speed},
-                         "obstacles": [{"shape": "ship", "length_m": length, "beam_m": beam, "speed_mps": t_speed,
-                                        "center_m": centre, "heading_deg": heading}]})
+    sc = _one_target("overtaken", *case)
+    centre = case[5]   # the overtaker's start (m): on the starboard quarter when east of the path
     away = "port" if centre[1] > 0 else "starboard"
     for ctrl in ("vf-smc", "los-smc-vo"):
         r = simulate(sc, make_controller(ctrl, sc))
