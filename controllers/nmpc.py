@@ -54,6 +54,9 @@ from shipgnc.models.nomoto import PAPER_NOMOTO, NomotoParams
 
 NZ = 5
 SOLVERS = ("ipopt", "fatrop", "sqpmethod")
+#: a predicted yaw rate beyond this (rad/s, 10 turns a second: no ship) is the control model's
+#: RK4 blowing up, not a prediction (NMPC._prediction_finite)
+_R_FINITE_RAD_S = 20 * math.pi
 
 
 #: NLP parameters that are numbers of the problem, not of its structure: one compiled NLP serves
@@ -472,12 +475,20 @@ class NMPC(TrackingStateMixin):
         self.last_p_ = p  # the parameter vector of this step's NLP (benchmarks replay it)
         solver = self.solver_ if lam_x is not None else self.cold_solver_
         ts = time.perf_counter()
-        try:
-            sol = solver(x0=w0, p=p, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg, lam_x0=lam_x,
-                         lam_g0=lam_g)
-            ok = solver.buf.ret() == 0
-        except RuntimeError:  # an unsuccessful solve raises (raise_on_fail), as does an evaluation error
+        if not self._prediction_finite(w0, p, z0, pm):
+            # the control model's prediction from the measured state is not finite: its explicit
+            # RK4 over dt_s is unstable at a large yaw rate (the cubic n3 r^3 term is stiff, e.g.
+            # the designed paper-tanker model, n3 = 1 355 s^2, from r = 20 deg/s). fatrop, given
+            # NaN, looped without end (one step ran for more than 10 minutes, beyond SIGTERM's
+            # reach); ipopt failed at once. Not solved: the step is a failed solve (fallback)
             ok, sol = False, None
+        else:
+            try:
+                sol = solver(x0=w0, p=p, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg, lam_x0=lam_x,
+                             lam_g0=lam_g)
+                ok = solver.buf.ret() == 0
+            except RuntimeError:  # an unsuccessful solve raises (raise_on_fail), as does an evaluation error
+                ok, sol = False, None
         solve_s = time.perf_counter() - ts
         try:  # bookkeeping, after the timed solve: not needed for this step's decision
             iters = float(solver.stats().get("iter_count", np.nan))
@@ -503,6 +514,15 @@ class NMPC(TrackingStateMixin):
                 "U_d": self.U_d, "b_hat": b_hat, "solve_time_s": solve_s, "solve_failed": failed,
                 "nlp_iterations": iters, "slack_sum": slack, "step_time_s": time.perf_counter() - t0}
         return (delta, n_c), info
+
+    def _prediction_finite(self, w0: np.ndarray, p: np.ndarray, z0: np.ndarray, pm: np.ndarray) -> bool:
+        """Whether the solver's inputs are finite: the initial guess ``w0``, the parameters ``p``
+        and the model's first stage from the measured state ``z0`` (with the guess's first
+        rudder), the stage the guess does not cover when it is the shifted previous plan."""
+        if not (np.all(np.isfinite(w0)) and np.all(np.isfinite(p))):
+            return False
+        z1 = np.asarray(self.built_["F"](z0, w0[self._id[0]], pm, self.theta)).ravel()
+        return bool(np.all(np.isfinite(z1)) and np.all(np.abs(z1[3]) <= _R_FINITE_RAD_S))
 
     def _fallback(self) -> float:
         """The previous plan's rudder one control period later (or hold the last command)."""

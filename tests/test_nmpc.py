@@ -168,3 +168,38 @@ def test_deterministic():
     a = simulate(sc, NMPC(**FAST))
     b = simulate(sc, NMPC(**FAST))
     assert np.array_equal(a.states, b.states)
+
+
+def test_a_prediction_that_blows_up_is_never_handed_to_the_solver(monkeypatch):
+    """The designed paper-tanker control model (identified n3 = 1 355 s^2) integrated by RK4 over
+    0.5 s is unstable at a yaw rate of 20 deg/s: the roll-out guess becomes inf and NaN, on which
+    fatrop looped without end. Such a step is not solved: it counts as a failed solve (the
+    fallback holds the last command) and the run goes on; once the yaw rate has fallen, the solver
+    steers. The solver is asserted not to be called while the prediction is not finite."""
+    from shipgnc.controllers.design import make_designed_controller
+    from shipgnc.core.scenario import parse_scenario
+    sc = parse_scenario({"name": "spinning", "duration_s": 5.0, "ship": {"model": "paper-tanker"},
+                         "initial": {"position_m": [0.0, 0.2], "heading_deg": 32.0, "speed_mps": 0.2,
+                                     "yaw_rate_deg_s": -19.8},
+                         "path": {"waypoints_m": [[0.0, 0.0], [-1.5, 5.7]], "speed_mps": 0.2}})
+    plant = make_plant("paper-tanker")
+    ctrl = make_designed_controller("nmpc", sc, plant)
+    assert ctrl.solver_name == "fatrop" and ctrl.model.n3_s2_per_rad2 > 1000.0
+    ctrl.reset(sc, plant, 0)
+    obs = plant.observe(plant.initial_state(0.0, 0.2, math.radians(32.0), 0.2, math.radians(-19.8)))
+    z0 = np.array([obs.x, obs.y, obs.psi, obs.r, 0.0])
+    pm = np.array([obs.u, 0.0, 0.0, 0.0, 0.0])
+    guess, _ = ctrl.cold_guess(z0, pm)
+    assert not np.all(np.isfinite(guess))                     # the roll-out blows up
+    from shipgnc.controllers import nmpc
+
+    def never(self, **inputs):   # the real solver would not return on this guess
+        raise AssertionError("the solver was handed a prediction that is not finite")
+    with monkeypatch.context() as m:
+        m.setattr(nmpc.SolverBuffer, "__call__", never)
+        (delta, _), info = ctrl(0.0, obs)
+    assert info["solve_failed"] == 1.0 and delta == 0.0
+    result = simulate(sc, make_designed_controller("nmpc", sc, plant), plant)
+    assert result.success and result.status == "timeout", result.message
+    failed = result.info["solve_failed"][:-1]
+    assert failed[0] == 1.0 and failed[-10:].sum() == 0.0     # the solver steers once the rate is down
