@@ -43,3 +43,19 @@ def test_point_rectangle_signed_distance_and_corners():
     corners = rectangle_corners(1.0, 2.0, math.pi / 2, 2.0, 1.0)
     assert sorted(map(tuple, np.round(corners, 12))) == sorted([(0.5, 3.0), (1.5, 3.0), (1.5, 1.0), (0.5, 1.0)])
     assert wrap_angle(3 * math.pi) == pytest.approx(-math.pi)
+
+
+def test_polygon_clearance_of_poses_that_are_not_finite_is_nan_not_an_error():
+    """A diverged run's last row (NaN or inf) meets a polygon obstacle in the simulator's
+    clearance: GEOS refused the ring ("Points of LinearRing do not form a closed linestring")
+    and the run raised instead of being reported as diverged. Such poses give NaN; the finite
+    ones the hand-computed distance (a 2 x 1 m hull at x = 5 m, heading north, to the unit
+    square at the origin: 5 - 1 - 1 = 3 m)."""
+    import shapely
+
+    from shipgnc.core.geometry import hull_polygon_clearance
+    square = shapely.Polygon([(-1, -1), (1, -1), (1, 1), (-1, 1)])
+    x = np.array([5.0, np.nan, np.inf, 5.0])
+    y = np.array([0.0, 0.0, 0.0, np.nan])
+    c = hull_polygon_clearance(x, y, np.zeros(4), 2.0, 1.0, square)
+    assert c[0] == pytest.approx(3.0) and np.isnan(c[1:]).all()

@@ -346,3 +346,18 @@ def test_a_damaged_compiled_rk4_step_is_rebuilt_not_loaded(tmp_path):
     assert first.returncode == 0 and again.returncode == 0, again.stderr[-500:]
     assert first.stdout.split()[1] == "False" and again.stdout.split()[1] == "True"
     assert abs(float(again.stdout.split()[0]) - 2 * math.sin(1.0)) < 1e-12
+
+
+def test_a_run_that_diverges_beside_a_polygon_is_reported_not_raised(tmp_path):
+    """Fuzz find: the full-scale MSS Esso Osaka started at rest while turning at 5.7 deg/s (its
+    prime-system yaw terms divide by the speed) diverges at the first step; with a polygon
+    obstacle in the scenario the clearance of the diverged row raised a GEOS error (exit 70)
+    instead of the run being reported as a numerical failure (exit 1)."""
+    spec = tmp_path / "spin.toml"
+    spec.write_text('name = "spin"\nduration_s = 20.0\n[ship]\nmodel = "esso-osaka-mss"\n'
+                    '[initial]\nposition_m = [0.0, 0.0]\nheading_deg = 0.0\nspeed_mps = 0.0\nyaw_rate_deg_s = 5.66\n'
+                    '[path]\nwaypoints_m = [[0.0, 0.0], [3000.0, 0.0]]\nspeed_mps = 5.0\n'
+                    '[[obstacles]]\nshape = "polygon"\nvertices_m = [[1000.0, 400.0], [1100.0, 400.0], [1050.0, 500.0]]\n')
+    code, out, err = invoke(["run", str(spec), "--controller", "los-smc-vo", "--json"])
+    assert code == 1 and "numerical failure" in err, err
+    assert json.loads(out)["status"] == "diverged"

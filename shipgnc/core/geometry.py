@@ -109,8 +109,12 @@ def hull_polygon_clearance(x, y, psi, length, beam, polygon, offset_x=0.0, offse
     """
     x, y, psi = (np.asarray(a, float) for a in (x, y, psi))
     corners = rectangle_corners(x - offset_x, y - offset_y, psi, length, beam)
-    hulls = shapely.polygons(corners.reshape(-1, 4, 2))
-    return np.asarray(shapely.distance(hulls, polygon), dtype=float).reshape(corners.shape[:-2])
+    flat = corners.reshape(-1, 4, 2)
+    finite = np.isfinite(flat).all(axis=(1, 2))
+    out = np.full(len(flat), np.nan)
+    if finite.any():   # a pose that is not finite (a diverged run) has no clearance: NaN, as the others give
+        out[finite] = shapely.distance(shapely.polygons(flat[finite]), polygon)
+    return out.reshape(corners.shape[:-2])
 
 
 def validated_polygon(vertices, where: str):
