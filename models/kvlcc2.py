@@ -114,10 +114,11 @@ class KVLCC2Coefficients:
     #: (the plant divides by L, d, D, HR and the mass); added masses, resistance and the
     #: rudder-inflow factors not negative; the thrust deduction tP, the wake fraction wP0 and
     #: the rudder's deduction tR in [0, 0.95] (1 - tP, 1 - wP0 and 1 - tR scale the thrust, the
-    #: propeller inflow and the rudder's surge force: none may vanish or turn); k0 > 0 (the thrust curve's intercept: the self-propulsion point is a root of
-    #: k0 J^2 + ...); positions x'_P, x'_H, x'_R within a hull length of midship, l'_R within
-    #: two; every other hull derivative within +-10, about six times the largest of the tables
-    #: (|Y'_vvv| = 1.607)
+    #: propeller inflow and the rudder's surge force: none may vanish or turn); k0 > 0 (the
+    #: thrust curve's intercept: the self-propulsion shaft speed is the root of a quadratic in
+    #: nD whose leading coefficient is k0); positions x'_P, x'_H, x'_R within a hull length of
+    #: midship, l'_R within two; every other hull derivative within +-10, about six times the
+    #: largest of the tables (|Y'_vvv| = 1.607)
     PARAM_RANGES = {"L": (0.0, 1000.0, "open"), "B": (0.0, 200.0, "open"), "d": (0.0, 100.0, "open"),
                     "nabla": (0.0, 1e7, "open"), "xG": (-500.0, 500.0), "Cb": (0.0, 1.0, "open"),
                     "D": (0.0, 50.0, "open"), "HR": (0.0, 100.0, "open"), "AR": (0.0, 1e4, "open"),

@@ -331,7 +331,6 @@ def _summary(result, heading_lag: float) -> dict:
     ye = result.cross_track_m
     rate = rudder_rate_rad_s(result)
     meta = result.metadata
-    rms_ye = float(np.sqrt(np.mean(ye ** 2)))
     min_clear = float(np.min(result.clearance_m)) if result.clearance_m.size else None
     out = {
         "scenario": meta.get("scenario", {}).get("name"),
@@ -346,7 +345,7 @@ def _summary(result, heading_lag: float) -> dict:
         "path_length_m": path_length_m(result),
         "max_abs_cross_track_m": float(np.max(np.abs(ye))),
         "final_abs_cross_track_m": float(abs(ye[-1])),
-        "rms_cross_track_m": rms_ye,
+        "rms_cross_track_m": float(np.sqrt(np.mean(ye ** 2))),
         "convergence_time_s": convergence_time_s(result),
         "overshoot_m": overshoot_m(result),
         "min_clearance_m": min_clear,
