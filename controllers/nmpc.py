@@ -54,6 +54,10 @@ from shipgnc.models.nomoto import PAPER_NOMOTO, NomotoParams
 
 NZ = 5
 SOLVERS = ("ipopt", "fatrop", "sqpmethod")
+#: the control model's yaw rate enters eq. (7) saturated at this (rad/s, 57 deg/s: no hull of the
+#: registry turns a tenth as fast). At a trial point far out, n3 r^3 overflowed to inf inside the
+#: NLP, and fatrop froze on an infinite constraint value (casadi/casadi#3857)
+R_MODEL_MAX_RAD_S = 1.0
 #: a predicted yaw rate beyond this (rad/s, 10 turns a second: no ship) is the control model's
 #: RK4 blowing up, not a prediction (NMPC._prediction_finite)
 _R_FINITE_RAD_S = 20 * math.pi
@@ -111,7 +115,10 @@ def build_nlp(horizon: int, n_obs: int) -> dict:
     def f(z, d):
         psi, r = z[2], z[3]
         xd, yd, psid = kinematics(psi, U, V, r, (vcx, vcy), lib=ca)   # eq. (5)
-        return ca.vertcat(xd, yd, psid, nomoto_rate(r, d, T, K, n3, n1, b0 + b), 0.0)  # eq. (7)
+        # eq. (7) with the yaw rate saturated at R_MODEL_MAX_RAD_S, beyond any ship: the same
+        # model wherever a ship can be, and no overflow at a solver's wild trial point
+        r_m = ca.fmin(ca.fmax(r, -R_MODEL_MAX_RAD_S), R_MODEL_MAX_RAD_S)
+        return ca.vertcat(xd, yd, psid, nomoto_rate(r_m, d, T, K, n3, n1, b0 + b), 0.0)
 
     zn = rk4(f, zs, ws_, dt)
     zn[4] = ws_

@@ -170,36 +170,80 @@ def test_deterministic():
     assert np.array_equal(a.states, b.states)
 
 
-def test_a_prediction_that_blows_up_is_never_handed_to_the_solver(monkeypatch):
-    """The designed paper-tanker control model (identified n3 = 1 355 s^2) integrated by RK4 over
-    0.5 s is unstable at a yaw rate of 20 deg/s: the roll-out guess becomes inf and NaN, on which
-    fatrop looped without end. Such a step is not solved: it counts as a failed solve (the
-    fallback holds the last command) and the run goes on; once the yaw rate has fallen, the solver
-    steers. The solver is asserted not to be called while the prediction is not finite."""
-    from shipgnc.controllers.design import make_designed_controller
+
+def _spinning():
+    """Fuzz finds (designed NMPC, fatrop): the paper-tanker started at 0.2 m/s turning at 20 deg/s,
+    where the identified model's RK4 over 0.5 s blew up to NaN, and at 3 m/s on a path of short
+    legs, where a trial point's n3 r^3 overflowed to inf. fatrop froze on both (casadi/casadi#3857)."""
     from shipgnc.core.scenario import parse_scenario
-    sc = parse_scenario({"name": "spinning", "duration_s": 5.0, "ship": {"model": "paper-tanker"},
-                         "initial": {"position_m": [0.0, 0.2], "heading_deg": 32.0, "speed_mps": 0.2,
-                                     "yaw_rate_deg_s": -19.8},
-                         "path": {"waypoints_m": [[0.0, 0.0], [-1.5, 5.7]], "speed_mps": 0.2}})
+    base = {"ship": {"model": "paper-tanker"}}
+    return [parse_scenario({**base, "name": "spinning", "duration_s": 5.0,
+                            "initial": {"position_m": [0.0, 0.2], "heading_deg": 32.0, "speed_mps": 0.2,
+                                        "yaw_rate_deg_s": -19.8},
+                            "path": {"waypoints_m": [[0.0, 0.0], [-1.5, 5.7]], "speed_mps": 0.2}}),
+            parse_scenario({**base, "name": "fast-legs", "duration_s": 20.0,
+                            "ship": {"model": "paper-tanker", "current_ned_mps": [0.178, -0.227]},
+                            "initial": {"position_m": [0.859, 1.995], "heading_deg": 276.75, "speed_mps": 3.0,
+                                        "yaw_rate_deg_s": 5.663},
+                            "path": {"waypoints_m": [[0.0, 0.0], [3.423, -3.498], [0.795, -11.113], [-1.728, 0.123],
+                                                     [-12.363, -9.303]], "speed_mps": 3.0}})]
+
+
+def test_the_control_model_saturates_its_yaw_rate_and_is_eq7_below_it():
+    """The NLP's RK4 map F is eq. (7) with the yaw rate saturated at R_MODEL_MAX_RAD_S: where the
+    RK4 stages stay below it (up to 0.1 rad/s for this stiff model over 0.5 s), F equals an RK4
+    step of eq. (7) computed here from models.equations (to 1e-12); at a wild trial point
+    (r = 1e103 rad/s, where n3 r^3 overflows) it stays finite."""
+    from shipgnc.controllers import nmpc
+    from shipgnc.controllers.design import make_designed_controller
+    from shipgnc.models.equations import kinematics, nomoto_rate, rk4
+    sc = _spinning()[0]
     plant = make_plant("paper-tanker")
     ctrl = make_designed_controller("nmpc", sc, plant)
-    assert ctrl.solver_name == "fatrop" and ctrl.model.n3_s2_per_rad2 > 1000.0
     ctrl.reset(sc, plant, 0)
-    obs = plant.observe(plant.initial_state(0.0, 0.2, math.radians(32.0), 0.2, math.radians(-19.8)))
-    z0 = np.array([obs.x, obs.y, obs.psi, obs.r, 0.0])
-    pm = np.array([obs.u, 0.0, 0.0, 0.0, 0.0])
-    guess, _ = ctrl.cold_guess(z0, pm)
-    assert not np.all(np.isfinite(guess))                     # the roll-out blows up
-    from shipgnc.controllers import nmpc
+    F, th = ctrl.built_["F"], ctrl.theta
+    m = ctrl.model
+    pm = np.array([0.5, 0.01, 0.02, -0.03, 0.001])
 
-    def never(self, **inputs):   # the real solver would not return on this guess
-        raise AssertionError("the solver was handed a prediction that is not finite")
-    with monkeypatch.context() as m:
-        m.setattr(nmpc.SolverBuffer, "__call__", never)
-        (delta, _), info = ctrl(0.0, obs)
+    def f(z, d):
+        xd, yd, psid = kinematics(z[2], pm[0], pm[1], z[3], (pm[2], pm[3]))
+        return np.array([xd, yd, psid, nomoto_rate(z[3], d, m.T_s, m.K_per_s, m.n3_s2_per_rad2, m.n1,
+                                                   m.b0_rad_s + pm[4]), 0.0])
+    for r in (-0.1, -0.03, 0.0, 0.05, 0.1):
+        z = np.array([1.0, -2.0, 0.3, r, 0.1])
+        want = rk4(f, z, 0.2, ctrl.dt_s)
+        want[4] = 0.2
+        assert np.allclose(np.asarray(F(z, 0.2, pm, th)).ravel(), want, rtol=1e-12, atol=1e-12)
+    wild = np.asarray(F(np.array([1.0, -2.0, 0.3, 1e103, 0.1]), 0.2, pm, th)).ravel()
+    assert np.all(np.isfinite(wild[[0, 1, 3, 4]])) and nmpc.R_MODEL_MAX_RAD_S < 2.0
+
+
+@pytest.mark.parametrize("case", [0, 1], ids=["spinning", "fast-legs"])
+def test_the_fuzzed_runs_that_froze_fatrop_complete(case):
+    from shipgnc.controllers.design import make_designed_controller
+    sc = _spinning()[case]
+    plant = make_plant("paper-tanker")
+    ctrl = make_designed_controller("nmpc", sc, plant)
+    assert ctrl.solver_name == "fatrop" and ctrl.model.n3_s2_per_rad2 > 500.0   # designed at each speed
+    result = simulate(sc, ctrl, plant)
+    assert result.success and result.status in ("timeout", "arrived"), result.message
+    assert result.info["solve_failed"][:-1].mean() < 0.5
+
+
+def test_an_observation_that_is_not_finite_is_never_handed_to_the_solver(monkeypatch):
+    """A step whose guess, parameters or first predicted stage is not finite (here a NaN heading)
+    is a failed solve (the fallback holds the last command), never a solver call: fatrop, given
+    NaN, looped without end."""
+    from shipgnc.controllers import nmpc
+    from shipgnc.controllers.design import make_designed_controller
+    sc = _spinning()[0]
+    plant = make_plant("paper-tanker")
+    ctrl = make_designed_controller("nmpc", sc, plant)
+    ctrl.reset(sc, plant, 0)
+    obs = plant.observe(plant.initial_state(0.0, 0.2, math.nan, 0.2, 0.0))
+
+    def never(self, **inputs):   # the real solver might not return on these inputs
+        raise AssertionError("the solver was handed inputs that are not finite")
+    monkeypatch.setattr(nmpc.SolverBuffer, "__call__", never)
+    (delta, _), info = ctrl(0.0, obs)
     assert info["solve_failed"] == 1.0 and delta == 0.0
-    result = simulate(sc, make_designed_controller("nmpc", sc, plant), plant)
-    assert result.success and result.status == "timeout", result.message
-    failed = result.info["solve_failed"][:-1]
-    assert failed[0] == 1.0 and failed[-10:].sum() == 0.0     # the solver steers once the rate is down
