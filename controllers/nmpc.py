@@ -58,9 +58,6 @@ SOLVERS = ("ipopt", "fatrop", "sqpmethod")
 #: registry turns a tenth as fast). At a trial point far out, n3 r^3 overflowed to inf inside the
 #: NLP, and fatrop froze on an infinite constraint value (casadi/casadi#3857)
 R_MODEL_MAX_RAD_S = 1.0
-#: a predicted yaw rate beyond this (rad/s, 10 turns a second: no ship) is the control model's
-#: RK4 blowing up, not a prediction (NMPC._prediction_finite)
-_R_FINITE_RAD_S = 20 * math.pi
 
 
 #: NLP parameters that are numbers of the problem, not of its structure: one compiled NLP serves
@@ -482,12 +479,11 @@ class NMPC(TrackingStateMixin):
         self.last_p_ = p  # the parameter vector of this step's NLP (benchmarks replay it)
         solver = self.solver_ if lam_x is not None else self.cold_solver_
         ts = time.perf_counter()
-        if not self._prediction_finite(w0, p, z0, pm):
-            # the control model's prediction from the measured state is not finite: its explicit
-            # RK4 over dt_s is unstable at a large yaw rate (the cubic n3 r^3 term is stiff, e.g.
-            # the designed paper-tanker model, n3 = 1 355 s^2, from r = 20 deg/s). fatrop, given
-            # NaN, looped without end (one step ran for more than 10 minutes, beyond SIGTERM's
-            # reach); ipopt failed at once. Not solved: the step is a failed solve (fallback)
+        if not self._prediction_finite(w0, p):
+            # a guess or parameter that is not finite (a NaN observation, or a roll-out that blew
+            # up: before the yaw-rate saturation, the designed paper-tanker model's from 20 deg/s).
+            # fatrop, given NaN, looped without end (one step ran for more than 10 minutes, beyond
+            # SIGTERM's reach); ipopt failed at once. Not solved: the step is a failed solve
             ok, sol = False, None
         else:
             try:
@@ -522,14 +518,12 @@ class NMPC(TrackingStateMixin):
                 "nlp_iterations": iters, "slack_sum": slack, "step_time_s": time.perf_counter() - t0}
         return (delta, n_c), info
 
-    def _prediction_finite(self, w0: np.ndarray, p: np.ndarray, z0: np.ndarray, pm: np.ndarray) -> bool:
-        """Whether the solver's inputs are finite: the initial guess ``w0``, the parameters ``p``
-        and the model's first stage from the measured state ``z0`` (with the guess's first
-        rudder), the stage the guess does not cover when it is the shifted previous plan."""
-        if not (np.all(np.isfinite(w0)) and np.all(np.isfinite(p))):
-            return False
-        z1 = np.asarray(self.built_["F"](z0, w0[self._id[0]], pm, self.theta)).ravel()
-        return bool(np.all(np.isfinite(z1)) and np.all(np.abs(z1[3]) <= _R_FINITE_RAD_S))
+    def _prediction_finite(self, w0: np.ndarray, p: np.ndarray) -> bool:
+        """Whether the solver's inputs, the initial guess ``w0`` and the parameters ``p``, are
+        finite. With the model's yaw rate saturated (:data:`R_MODEL_MAX_RAD_S`), a finite state,
+        rudder and parameter vector give a finite prediction, so the inputs are what to check
+        (two array tests, a few microseconds; calling the model's F from here cost 60 us)."""
+        return bool(np.isfinite(w0).all() and np.isfinite(p).all())
 
     def _fallback(self) -> float:
         """The previous plan's rudder one control period later (or hold the last command)."""

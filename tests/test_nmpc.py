@@ -231,7 +231,7 @@ def test_the_fuzzed_runs_that_froze_fatrop_complete(case):
 
 
 def test_an_observation_that_is_not_finite_is_never_handed_to_the_solver(monkeypatch):
-    """A step whose guess, parameters or first predicted stage is not finite (here a NaN heading)
+    """A step whose guess or parameters are not finite (here a NaN heading)
     is a failed solve (the fallback holds the last command), never a solver call: fatrop, given
     NaN, looped without end."""
     from shipgnc.controllers import nmpc
