@@ -387,10 +387,10 @@ def check_start_clear(scenario: Scenario, plant=None, why: str = "") -> None:
     is added to the message (``" with --plant esso-osaka-mss"``) when the hull is not the
     scenario's own.
     """
-    from shipgnc.core.registry import make_plant, plant_factory
+    from shipgnc.core.registry import plant_factory
     if plant is None:
-        plant = make_plant(scenario.plant)
         owner = plant_factory(scenario.plant)   # the default of a name: one probe a factory and start
+        plant = _default_plant(scenario.plant, owner)
     else:
         owner = plant
     if not getattr(plant, "starts_at_rest", True) and not scenario.initial_speed_mps > 0.0:
@@ -406,6 +406,20 @@ def check_start_clear(scenario: Scenario, plant=None, why: str = "") -> None:
         if c <= 0.0:
             raise ScenarioError(f"initial.position_m: the hull{why} starts inside obstacles[{i}] "
                                 f"(clearance {c:.3f} m); move the start or the obstacle")
+
+
+#: the default plant of each registered name, one object a factory: its CasADi functions are
+#: built once (a fresh plant for every parsed scenario built them again: 3-6 ms a parse)
+_DEFAULT_PLANTS: dict[str, tuple] = {}
+
+
+def _default_plant(name: str, factory):
+    """The plant ``make_plant(name)``, one object while ``factory`` is the name's factory."""
+    from shipgnc.core.registry import make_plant
+    known = _DEFAULT_PLANTS.get(name)
+    if known is None or known[0] is not factory:
+        known = _DEFAULT_PLANTS[name] = (factory, make_plant(name))
+    return known[1]
 
 
 #: starts found finite: id(owner) -> (weak reference to owner, {(speed, yaw rate)}), so that a
