@@ -163,10 +163,12 @@ class LOSGuidance(PathLookahead):
         return math.remainder(chi_d - beta, 2 * math.pi), U_d, info
 
 
-#: documented ranges of the LOS parameters (ours)
-LOS_RANGES = {"lookahead_m": (0.0, 1000.0, "open"), "lookahead_min_m": (0.0, 1000.0, "open"),
-              "lookahead_max_m": (0.0, 1000.0, "open"), "lookahead_gain_per_m2": (0.0, 100.0),
-              "integral_gain": (0.0, 10.0), "switch_radius_m": (0.0, 1e4)}
+#: documented ranges of the LOS parameters (ours). Lengths up to 1e5 m: the design takes them
+#: from the turning circle (up to 2 R), and a hull may be 1 000 m long (the plants' ranges); the
+#: full-scale esso-osaka-mss at 2 m/s designs a maximum look-ahead of 1 133 m
+LOS_RANGES = {"lookahead_m": (0.0, 1e5, "open"), "lookahead_min_m": (0.0, 1e5, "open"),
+              "lookahead_max_m": (0.0, 1e5, "open"), "lookahead_gain_per_m2": (0.0, 100.0),
+              "integral_gain": (0.0, 10.0), "switch_radius_m": (0.0, 1e5)}
 SCHEMA = cascade_schema(LOSGuidance, LOS_RANGES)
 
 

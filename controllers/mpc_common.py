@@ -34,7 +34,7 @@ def current_estimate(obs) -> tuple[float, float]:
 MPC_RANGES = {"horizon": (2, 400), "dt_s": (0.0, 5.0, "open"), "q_cross": (0.0, 1e6), "q_course": (0.0, 1e6),
               "q_rate": (0.0, 1e6), "r_rudder": (0.0, 1e6), "r_rudder_rate": (0.0, 1e6),
               "terminal_factor": (0.0, 1e6), "bias_gain": (0.0, 10.0), "sway_filter_s": (0.0, 1e4),
-              "switch_radius_m": (0.0, 1e4), "margin_m": (0.0, 1e3), "slack_penalty": (0.0, 1e9),
+              "switch_radius_m": (0.0, 1e5), "margin_m": (0.0, 1e3), "slack_penalty": (0.0, 1e9),
               "max_iter": (1, 10_000), "tol": (0.0, 1.0, "open"), "warm_mu_init": (0.0, 1.0, "open")}
 
 

@@ -14,8 +14,9 @@ SMC_RANGES = {"lam": (0.0, 10.0, "open"), "K_d": (0.0, 100.0, "open"), "eta": (0
               "boundary_layer": (0.0, 10.0, "open"), "reference_omega_rad_s": (0.0, 10.0, "open"),
               "reference_rate_fraction": (0.0, 1.0, "open"),
               "kp_rps_per_mps": (0.0, 1000.0), "ki_rps_per_m": (0.0, 1000.0)}
-VF_RANGES = {"delta_m": (0.0, 1000.0, "open"), "theta_gain_per_m": (0.0, 100.0), "theta_offset": (1.0, 100.0),
-             "switch_radius_m": (0.0, 1e4)}
+#: lengths up to 1e5 m, as LOS_RANGES (Delta = R and the switch radius come from the turning circle)
+VF_RANGES = {"delta_m": (0.0, 1e5, "open"), "theta_gain_per_m": (0.0, 100.0), "theta_offset": (1.0, 100.0),
+             "switch_radius_m": (0.0, 1e5)}
 
 
 def cascade_schema(guidance_cls, ranges: dict) -> ParamSchema:

@@ -59,7 +59,10 @@ class NomotoParams:
 
     #: documented ranges (checked where a table of these fields is read: campaign plant_params,
     #: a controller's design model); K_per_s != 0 is checked by ``__post_init__``
-    PARAM_RANGES = {"T_s": (0.0, 1e4, "open"), "K_per_s": (-100.0, 100.0), "n3_s2_per_rad2": (0.0, 1e6),
+    #: T_s and n3 grow like L/U and (L/U)^2: the design model of the full-scale esso-osaka-mss at
+    #: 1.2 m/s identifies with T = 1.4e4 s and n3 = 1.6e7 s^2 (controllers/design.py), which the
+    #: former bounds 1e4 s and 1e6 s^2 refused (a valid scenario exited 2 naming a field nobody wrote)
+    PARAM_RANGES = {"T_s": (0.0, 1e6, "open"), "K_per_s": (-100.0, 100.0), "n3_s2_per_rad2": (0.0, 1e12),
                     "n1": (-100.0, 100.0), "b0_rad_s": (-10.0, 10.0)}
 
     def __post_init__(self) -> None:

@@ -154,6 +154,35 @@ def test_a_plant_the_manoeuvres_cannot_test_gets_the_factory_defaults():
         unregister("plant", "weak-rudder")
 
 
+@pytest.mark.parametrize("speed_mps", [1.234, 2.058])
+def test_a_full_scale_ship_designs_within_the_controllers_ranges(speed_mps):
+    """The design of a full-scale hull is not refused as bad input: a valid scenario on the
+    325 m esso-osaka-mss at these speeds exited 2 naming a field nobody wrote (its identified
+    T = 1.4e4 s and n3 = 1.6e7 s^2 at 1.234 m/s, its maximum look-ahead 2 R = 1 133 m at
+    2.058 m/s, beyond the former bounds 1e4 s, 1e6 s^2 and 1 000 m). Found by fuzzing scenario
+    files."""
+    from dataclasses import replace
+
+    from shipgnc.controllers.los import LOS_RANGES
+    from shipgnc.controllers.vf_smc import VF_RANGES
+    from shipgnc.models.nomoto import NomotoParams
+    base = load_scenario("offset-start").replace(plant="esso-osaka-mss")
+    sc = replace(base, path=replace(base.path, speed_mps=speed_mps))
+    for name in ("vf-smc", "los-smc", "ilos-smc", "los-smc-vo", "ltv-mpc", "nmpc"):
+        c = make_designed_controller(name, sc)
+        params = c.design["parameters"]
+        assert params, c.design["rule"]     # designed, not the factory defaults
+        for key, value in params["model"].items():
+            lo, hi = NomotoParams.PARAM_RANGES[key][:2]
+            assert lo <= value <= hi, (name, key, value)
+        for key in ("delta_m", "lookahead_m", "lookahead_min_m", "lookahead_max_m", "switch_radius_m"):
+            if key in params:
+                lo, hi = {**VF_RANGES, **LOS_RANGES}[key][:2]
+                assert lo < params[key] <= hi, (name, key, params[key])
+    res = simulate(replace(sc, duration_s=60.0), make_designed_controller("los-smc", sc))
+    assert res.success, res.message
+
+
 def test_design_record_cached_by_plant_is_a_fresh_copy():
     """design() on one plant object is memoised (campaigns build thousands of controllers on it);
     each call returns its own copy, so a caller that edits its record cannot change the next."""
