@@ -30,6 +30,15 @@ MAX_SAMPLES = 200_000
 AUTO_DURATION_CAP_S = 2000.0
 
 
+def _time_scale(plant, speed_mps: float) -> float:
+    """How many times longer than a model's the automatic records of ``plant`` at ``speed_mps``
+    may run: 1 up to 6 s a ship length (the 2.58 m models at 0.43 m/s and faster), else
+    (L/U) / 6 s. A zigzag or turn takes a number of ship lengths, so a large or slow ship needs
+    the time: the 325 m esso-osaka-mss at 1.2 m/s (L/U = 271 s) did not finish its 20/20 zigzag
+    within 2 000 s, and its design failed inside the speed range the CLI offers."""
+    return max(1.0, 10.0 * plant.hull_length_m / speed_mps / 60.0)
+
+
 class ZigzagController:
     """Open-loop zigzag: rudder ``trim + side a``, reversed when the heading change passes ``side b``.
 
@@ -187,7 +196,7 @@ def zigzag(plant, rudder_deg: float = 20.0, heading_deg: float | None = None, *,
         Approach speed (m/s); the shaft is held at the straight-line value.
     duration_s : float or None
         Record length (s). Default: until ``n_reversals`` reversals plus a third of the time to
-        the first, capped at 2000 s.
+        the first, capped at 2000 s (times (L/U) / 6 s for a ship slower than 6 s a length).
     dt_s, substeps : float, int
         Sampling period (s) of the rudder logic and the log; RK4 steps per sample.
     first_side : {1, -1}
@@ -201,13 +210,16 @@ def zigzag(plant, rudder_deg: float = 20.0, heading_deg: float | None = None, *,
     n_c = plant.propeller_for_speed(speed_mps)
     auto = duration_s is None
     ctrl = ZigzagController(a, b, n_c, first_side=first_side, n_reversals=int(n_reversals) if auto else None)
-    limit_s = AUTO_DURATION_CAP_S if auto else float(duration_s)
+    # automatic: the plant's time scale, within MAX_SAMPLES samples of dt_s
+    limit_s = (min(AUTO_DURATION_CAP_S * _time_scale(plant, speed_mps), MAX_SAMPLES * dt_s) if auto
+               else float(duration_s))
     settings = {"rudder_rad": a, "heading_rad": b, "speed_mps": speed_mps, "dt_s": dt_s,
                 "substeps": substeps, "first_side": first_side, "propeller_rps": n_c}
     result = _run(plant, "zigzag", ctrl, settings, speed_mps, limit_s, dt_s, substeps)
     if auto and len(ctrl.switch_steps) < int(n_reversals):
         raise ValueError(f"zigzag did not reach {n_reversals} rudder reversals within {limit_s:g} s "
-                         "(heading_deg too large for this rudder?)")
+                         f"at {speed_mps:g} m/s (heading_deg too large for this rudder, or dt_s = {dt_s:g} s too "
+                         "short a sample for so long a record?)")
     psi = result.series("psi")
     result.metadata["manoeuvre"]["figures"] = zigzag_figures(
         result.time, psi - psi[0], result.series("delta_c"), b, first_side)
@@ -229,7 +241,7 @@ def turning_circle(plant, rudder_deg: float = 35.0, *, speed_mps: float = 0.5,
         probe_s = max(60.0, 10.0 * plant.hull_length_m / speed_mps)
         probe = _run(plant, "turning", RudderStep(a, n_c), {}, speed_mps, probe_s, dt_s, substeps)
         rate = abs(probe.series("r")[-1])
-        duration_s = min(AUTO_DURATION_CAP_S * max(1.0, probe_s / 60.0),
+        duration_s = min(AUTO_DURATION_CAP_S * _time_scale(plant, speed_mps), MAX_SAMPLES * dt_s,
                          max(probe_s, 1.4 * 3 * math.pi / max(rate, 1e-4)))
     settings = {"rudder_rad": a, "speed_mps": speed_mps, "dt_s": dt_s, "substeps": substeps,
                 "propeller_rps": n_c}

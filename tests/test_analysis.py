@@ -180,6 +180,27 @@ def test_second_order_nomoto_round_trip():
     assert first.T_s == pytest.approx(T1 + T2 - T3, rel=1e-9)
 
 
+def test_complex_poles_keep_the_first_order_form():
+    """r/delta = K (1 + T3 s) / (1 + 2 s + 5 s^2): poles -0.2 +- 0.4j, no real T1, T2. The
+    first-order form is the expansion at s = 0: T = 2 - T3 (by hand). Before, this raised, and
+    `analyze` on esso-osaka-mss below about 2.5 m/s exited 2 (found by fuzzing the CLI)."""
+    K, T3 = 0.5, 0.75
+    first, second = nomoto_from_transfer_function(ct.tf([K * T3, K], [5.0, 2.0, 1.0]))
+    assert first.K_per_s == pytest.approx(K, rel=1e-12) and first.T_s == pytest.approx(1.25, rel=1e-12)
+    assert math.isnan(second.T1_s) and math.isnan(second.T2_s)
+    assert (second.K_per_s, second.T3_s) == pytest.approx((K, T3), rel=1e-12)
+
+
+def test_analyze_a_full_scale_ship_with_an_oscillatory_sway_yaw_mode(capsys):
+    import json
+
+    from shipgnc.research.cli import main
+    assert main(["analyze", "--plant", "esso-osaka-mss", "--controller", "vf-smc", "--speed", "2.0", "--json",
+                 "--no-simulation"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["nomoto_T1_s"] is None and out["nomoto_T2_s"] is None and out["nomoto_T_s"] > 0
+
+
 def test_tanker_trim_is_an_equilibrium(tanker_lin):
     op = tanker_lin.op
     assert op.residual < 1e-10 and abs(op.rudder_trim_rad) < math.radians(5)

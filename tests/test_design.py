@@ -154,13 +154,14 @@ def test_a_plant_the_manoeuvres_cannot_test_gets_the_factory_defaults():
         unregister("plant", "weak-rudder")
 
 
-@pytest.mark.parametrize("speed_mps", [1.234, 2.058])
+@pytest.mark.parametrize("speed_mps", [0.82, 1.234, 2.058])
 def test_a_full_scale_ship_designs_within_the_controllers_ranges(speed_mps):
-    """The design of a full-scale hull is not refused as bad input: a valid scenario on the
-    325 m esso-osaka-mss at these speeds exited 2 naming a field nobody wrote (its identified
-    T = 1.4e4 s and n3 = 1.6e7 s^2 at 1.234 m/s, its maximum look-ahead 2 R = 1 133 m at
-    2.058 m/s, beyond the former bounds 1e4 s, 1e6 s^2 and 1 000 m). Found by fuzzing scenario
-    files."""
+    """The design of a full-scale hull is neither refused as bad input nor left to the factory
+    defaults. A valid scenario on the 325 m esso-osaka-mss at 1.234 and 2.058 m/s exited 2
+    naming a field nobody wrote (its identified T = 1.4e4 s and n3 = 1.6e7 s^2 at 1.234 m/s, its
+    maximum look-ahead 2 R = 1 133 m at 2.058 m/s, beyond the former bounds 1e4 s, 1e6 s^2 and
+    1 000 m); at 0.82 m/s its 20/20 zigzag did not finish within the fixed 2 000 s (now scaled
+    with L/U, controllers/manoeuvres.py). Found by fuzzing scenario files and the CLI."""
     from dataclasses import replace
 
     from shipgnc.controllers.los import LOS_RANGES

@@ -133,7 +133,9 @@ class NomotoFirstOrder:
 class NomotoSecondOrder:
     """r/delta = K (1 + T3 s) / ((1 + T1 s)(1 + T2 s)); K (1/s), T1, T2, T3 (s).
 
-    T1 is the time constant of the slow (possibly unstable, then negative) pole.
+    T1 is the time constant of the slow (possibly unstable, then negative) pole. T1 and T2 are
+    NaN when the two poles are complex (an oscillatory sway-yaw mode has no real time constants:
+    the 325 m esso-osaka-mss below about 2.5 m/s); K, T3 and the first-order form stay defined.
     """
 
     K_per_s: float
@@ -167,12 +169,15 @@ def nomoto_from_transfer_function(tf) -> tuple[NomotoFirstOrder, NomotoSecondOrd
     a1 = den[-2]
     t_first = a1 / a0 - b1 / b0
     poles = np.sort_complex(np.roots(den))
+    t3 = b1 / b0
     if np.any(np.abs(poles.imag) > 1e-12):
-        raise ValueError("tf: complex poles have no Nomoto (real time constant) form")
+        # complex poles: no real T1, T2 (NomotoSecondOrder); the first-order form (the Taylor
+        # expansion at s = 0, T = a1/a0 - b1/b0) does not need them
+        return (NomotoFirstOrder(float(gain), float(t_first)),
+                NomotoSecondOrder(float(gain), math.nan, math.nan, float(t3)))
     t_poles = sorted((-1.0 / p.real for p in poles), key=lambda t: -abs(t))
     t1 = t_poles[0]
     t2 = t_poles[1] if len(t_poles) > 1 else 0.0
-    t3 = b1 / b0
     return NomotoFirstOrder(float(gain), float(t_first)), NomotoSecondOrder(float(gain), float(t1), float(t2), float(t3))
 
 

@@ -103,7 +103,7 @@ def to_json(r: AnalysisReport) -> dict:
         "plant": r.plant_name, "controller": r.controller_name, "speed_mps": lin.op.speed_mps,
         "rudder_trim_deg": math.degrees(lin.op.rudder_trim_rad),
         "nomoto_K_per_s": lin.nomoto1.K_per_s, "nomoto_T_s": lin.nomoto1.T_s,
-        "nomoto_T1_s": lin.nomoto2.T1_s, "nomoto_T2_s": lin.nomoto2.T2_s, "nomoto_T3_s": lin.nomoto2.T3_s,
+        "nomoto_T1_s": _num(lin.nomoto2.T1_s), "nomoto_T2_s": _num(lin.nomoto2.T2_s), "nomoto_T3_s": lin.nomoto2.T3_s,
         "smc_gains": {"k_p": r.loop.gains.k_p, "k_d_s": r.loop.gains.k_d, "k_i_per_s": r.loop.gains.k_i},
         "closed_loop_poles_rad_s": [[float(p.real), float(p.imag)] for p in r.poles],
         "gain_margin_db": _num(m.gain_margin_db), "lower_gain_margin_db": _num(m.lower_gain_margin_db),
@@ -118,8 +118,8 @@ def to_json(r: AnalysisReport) -> dict:
         "guidance_rate_kinematic_per_s": _num(r.guidance_kinematic_rate),
         "guidance_rate_cascade_per_s": _num(r.guidance_cascade_rate),
         "zigzag_fit": None if r.zigzag is None else {
-            "K_per_s": r.zigzag.first.K_per_s, "T_s": r.zigzag.first.T_s, "T1_s": r.zigzag.second.T1_s,
-            "T2_s": r.zigzag.second.T2_s, "T3_s": r.zigzag.second.T3_s,
+            "K_per_s": r.zigzag.first.K_per_s, "T_s": r.zigzag.first.T_s, "T1_s": _num(r.zigzag.second.T1_s),
+            "T2_s": _num(r.zigzag.second.T2_s), "T3_s": r.zigzag.second.T3_s,
             "first_order_direct_K_per_s": r.zigzag.first_direct.K_per_s,
             "first_order_direct_T_s": r.zigzag.first_direct.T_s},
         "guidance_checks": [{"law": g.law, "delta_m": g.delta_m, "kinematic_rate_per_s": g.kinematic_rate,
@@ -149,17 +149,20 @@ def to_markdown(r: AnalysisReport) -> str:
              "## Plant: Nomoto approximations of delta -> r", "",
              "| form | K (1/s) | T (s) | T1 (s) | T2 (s) | T3 (s) |", "|---|---|---|---|---|---|",
              f"| linear, first order | {lin.nomoto1.K_per_s:.4g} | {lin.nomoto1.T_s:.4g} | | | |",
-             f"| linear, second order | {lin.nomoto2.K_per_s:.4g} | | {lin.nomoto2.T1_s:.4g} | {lin.nomoto2.T2_s:.4g} | "
-             f"{lin.nomoto2.T3_s:.4g} |", ""]
+             f"| linear, second order | {lin.nomoto2.K_per_s:.4g} | | {_fmt(lin.nomoto2.T1_s, '.4g')} | "
+             f"{_fmt(lin.nomoto2.T2_s, '.4g')} | {lin.nomoto2.T3_s:.4g} |", ""]
     if r.zigzag is not None:
         z = r.zigzag
         lines.pop()  # same table
         lines += [f"| LS fit of a 0.5 deg zigzag (2nd-order ODE) | {z.first.K_per_s:.4g} | {z.first.T_s:.4g} | "
-                  f"{z.second.T1_s:.4g} | {z.second.T2_s:.4g} | {z.second.T3_s:.4g} |",
+                  f"{_fmt(z.second.T1_s, '.4g')} | {_fmt(z.second.T2_s, '.4g')} | {z.second.T3_s:.4g} |",
                   f"| LS fit, first-order ODE | {z.first_direct.K_per_s:.4g} | {z.first_direct.T_s:.4g} | | | |", "",
                   f"Zigzag: nonlinear plant, |r| <= {z.max_rate_rad_s:.2g} rad/s; rudder effectiveness K/T: "
                   f"linear {lin.nomoto1.K_per_s / lin.nomoto1.T_s:.4g}, fitted {z.rudder_effectiveness_direct:.4g} 1/s^2.", ""]
-    if lin.nomoto1.T_s < 0:
+    if math.isnan(lin.nomoto2.T1_s):
+        lines += ["T1, T2 n/a: the linear sway-yaw poles are complex (an oscillatory mode, no real time "
+                  "constants); the first-order form is the expansion at s = 0.", ""]
+    elif lin.nomoto1.T_s < 0:
         lines += [f"T < 0: course-unstable hull (pole at {-1.0 / lin.nomoto2.T1_s:+.4f} 1/s); "
                   f"as eq. (7) with n1 = -1: K' = {-lin.nomoto1.K_per_s:.4g} 1/s, T' = {-lin.nomoto1.T_s:.4g} s.", ""]
     g = r.loop.gains
