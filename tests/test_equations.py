@@ -32,6 +32,22 @@ def test_cross_track_eq3_hand_values():
     assert north.cross_track_array(np.array([3.0]), np.array([-1.5]))[0] == pytest.approx(-1.5)
 
 
+def test_cross_track_beyond_a_hairpin_corner_keeps_the_earlier_segments_sign():
+    """Path north to (10, 0), then back to (0, 1) (a 174 deg turn). A point beyond the corner,
+    (10 + a, b) with small a, b > 0, is nearest to both segments at their shared waypoint: the
+    distance hypot(a, b) twice (by hand), with sign + (starboard of the first leg) or - (port
+    of the second). The earlier segment's sign is kept; before, the last ulp of the two equal
+    distances chose, so a run and its batched twin (states equal to 1e-14) could report
+    opposite signs."""
+    path = WaypointPath(((0.0, 0.0), (10.0, 0.0), (0.0, 1.0)), 0.5)
+    rng = np.random.default_rng(3)
+    a, b = rng.uniform(0.01, 0.5, 400), rng.uniform(0.01, 0.04, 400)
+    xs = np.concatenate([10.0 + a, np.nextafter(10.0 + a, np.inf), np.nextafter(10.0 + a, -np.inf)])
+    ys = np.concatenate([b, b, b])
+    got = path.cross_track_array(xs, ys)
+    assert np.allclose(got, np.hypot(xs - 10.0, ys), rtol=1e-12, atol=0.0)
+
+
 def test_waypoint_switching_uses_the_next_segment():
     path = WaypointPath(((0.0, 0.0), (10.0, 0.0), (10.0, 10.0)), 0.5)
     tracker = PathTracker(path)

@@ -23,6 +23,10 @@ import numpy as np
 #: displacement ship at full scale, and below the simulator's divergence limit (50 m/s)
 MAX_SPEED_MPS = 30.0
 
+#: relative distance (of at least 1 m) within which two segments count as equally near in
+#: :meth:`WaypointPath.cross_track_array` (the earlier one is kept)
+TIE_TOLERANCE = 1e-12
+
 
 @dataclass(frozen=True)
 class WaypointPath:
@@ -84,7 +88,10 @@ class WaypointPath:
             hi = np.inf if k == self.n_segments - 1 else length
             clamped = np.clip(along, lo, hi)
             dist = np.hypot(along - clamped, ye)
-            better = dist < best
+            # a later segment wins only if nearer by more than rounding: in the wedge beyond a
+            # corner both segments are nearest at their shared waypoint (equal distances, signs
+            # that differ on the inside of a sharp turn), and an ulp decided the sign
+            better = dist < (best if k == 0 else best - TIE_TOLERANCE * np.maximum(1.0, best))
             best = np.where(better, dist, best)
             signed = np.where(better, np.where(ye >= 0, dist, -dist), signed)
         return signed
