@@ -34,7 +34,7 @@ wrap = remainder_2pi
 #: AvoidanceSettings fields whose every value the batched field reproduces
 _KNOWN_SETTINGS = frozenset({"enabled", "risk_gate", "amplitude_rad", "max_correction_rad", "domain_margin_m",
                              "slow_speed_ratio", "awareness_m", "gate_velocity", "bound", "escape_margin_rad",
-                             "variant", "horizon_lengths", "vo_velocity"})
+                             "variant", "horizon_lengths", "vo_velocity", "sweep_static"})
 
 
 def field_support(field) -> str | None:

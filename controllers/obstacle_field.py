@@ -210,6 +210,12 @@ class ObstacleField:
         self.ship_indices = tuple(i for i, o in enumerate(self.obstacles) if o.shape == "ship" and o.is_moving)
         self.has_ships = self.colreg.enabled and bool(self.ship_indices)
         self.gives_way = self.has_ships and settings.give_way_turn_rad > 0.0
+        #: the obstacles the turn sweep tests: the target ships the rules act on, and with
+        #: sweep_static the obstacles that do not move (a moving circle crossing from starboard
+        #: held the sweep on the far side of every turn back: a full round turn, docs/AVOIDANCE.md)
+        self.sweep_indices = tuple(i for i, o in enumerate(self.obstacles)
+                                   if (self.has_ships and i in self.ship_indices)
+                                   or (settings.sweep_static and not o.is_moving))
         self.giving_way: set[int] = set()   # the targets the turn acts for, until the rules release them
         self.give_way_offset_m = PATH_OFFSET_L * hull_length_m
         self.slowing = False   # slowing for a stand-on target after the last call (speed_ratio)
@@ -334,7 +340,7 @@ class ObstacleField:
         for k in range(1, n + 1):
             c = chi + k * step
             vx, vy = U * math.cos(c), U * math.sin(c)
-            for i in self.ship_indices:
+            for i in self.sweep_indices:
                 dom, _, _, (ox, oy) = placed[i]
                 if (_in_bounding_cone(dom, x, y, vx - ox, vy - oy)
                         and time_to_enter(dom, x, y, vx - ox, vy - oy) <= horizon_s):
@@ -457,11 +463,13 @@ class ObstacleField:
         use_actual = st.gate_velocity in ("actual", "either")
         placed = self.at(t)
         horizon_s = self.horizon_m / max(U, 1e-3)
-        if self.has_ships and st.variant == "reach" and st.risk_gate:
+        if self.sweep_indices and st.variant == "reach" and st.risk_gate:
             # the turn sweep (ours, Rule 8(d)): the field corrects the first course on the way
-            # from the own course to chi_v that leads into a target ship's ConfP, not chi_v: a
-            # sluggish ship turning back to its path sails every course in between, and with
-            # chi_v clear of a target beside it, it turned across the target's bow
+            # from the own course to chi_v that leads into a target ship's ConfP (or, with
+            # sweep_static, any obstacle's), not chi_v: a sluggish ship turning back to its path
+            # sails every course in between; with chi_v clear of a target beside it, it turned
+            # across the target's bow, and with chi_v clear of the next static obstacle it sailed
+            # into it before the gate saw the risk
             swept = self._swept_course(chi, chi_v, x, y, U, placed, horizon_s)
             info["turn_sweep"] = 0.0 if swept is None else 1.0
             if swept is not None:

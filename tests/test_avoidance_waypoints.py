@@ -19,6 +19,8 @@ look-ahead. ``AFTER_TURN``: the hard members of the class the look-ahead switch 
 a second stress run (/work/scratch/multileg, seeds 5050): a rectangle across the leg after a
 60-120 deg turn, its ConfP 0.8-2.3 L after the waypoint, on four plants; each collides without the
 look-ahead and passes with it. The measured rates are in docs/AVOIDANCE.md, "Paths with turns".
+The turn sweep over static obstacles (``avoidance.sweep_static``, added later) passes every one
+of these layouts on its own as well; the premise runs switch it off.
 """
 import numpy as np
 import pytest
@@ -63,6 +65,11 @@ AFTER_TURN = [
 ]
 
 
+#: the turn sweep over static obstacles off (AvoidanceSettings.sweep_static): the premise runs
+#: show the look-ahead and the wheel-over switch on their own
+NO_SWEEP = {"sweep_static": False}
+
+
 def _scenario(plant, speed, duration, waypoints, obstacles, period=0.1):
     return parse_scenario({"name": "after-turn", "duration_s": duration, "ship": {"model": plant},
                            "simulation": {"control_period_s": period},
@@ -82,9 +89,13 @@ def test_an_obstacle_just_after_a_turn_is_avoided(case):
     plant_name, speed, duration, waypoints, obstacles = case
     sc = _scenario(plant_name, speed, duration, waypoints, obstacles)
     plant = make_plant(plant_name)
+    # hard without the three rules (the turn sweep over static obstacles covers the class too)
     at_waypoint = simulate(sc, make_designed_controller("vf-smc", sc, plant, switch_radius_m=0.0,
-                                                        path_lookahead=False), plant)
+                                                        path_lookahead=False, avoidance=NO_SWEEP), plant)
     assert at_waypoint.collided, "the hard member is no longer hard: pick another layout"
+    swept = simulate(sc, make_designed_controller("vf-smc", sc, plant, switch_radius_m=0.0,
+                                                  path_lookahead=False), plant)
+    assert not swept.collided, swept.message
     for params in ({}, {"switch_radius_m": 0.0}, {"path_lookahead": False}):
         res = simulate(sc, make_designed_controller("vf-smc", sc, plant, **params), plant)
         assert not res.collided and res.arrived, (params, res.message)
@@ -107,8 +118,10 @@ def test_an_obstacle_right_after_a_sharp_turn_is_avoided_with_the_look_ahead(cas
     plant_name, kind, speed, duration, waypoints, obstacles = case
     sc = _scenario(plant_name, speed, duration, waypoints, obstacles, period=0.2)
     plant = make_plant(plant_name)
-    without = simulate(sc, _controller(kind, sc, plant, name, path_lookahead=False), plant)
+    without = simulate(sc, _controller(kind, sc, plant, name, path_lookahead=False, avoidance=NO_SWEEP), plant)
     assert without.collided, "the hard member is no longer hard: pick another layout"
+    swept = simulate(sc, _controller(kind, sc, plant, name, path_lookahead=False), plant)
+    assert not swept.collided, swept.message   # the turn sweep alone passes too
     res = simulate(sc, _controller(kind, sc, plant, name), plant)
     assert not res.collided and res.arrived, res.message
     assert float(np.min(res.clearance_m)) > 0.0

@@ -461,7 +461,8 @@ def test_the_turn_sweep_finds_the_first_course_of_a_turn_that_leads_into_a_targe
     course). A turn to starboard towards it (chi_v = 90 deg) meets its ConfP within the horizon
     on the way: the first such course is returned, a multiple of 5 deg between 0 and 90 deg whose
     relative velocity enters the ConfP and the courses before it do not; the same turn to port
-    (away), a turn under 5 deg, or no target ship gives None."""
+    (away) or a turn under 5 deg gives None. A static circle in the target's place is swept too
+    (``sweep_static``), and with ``sweep_static = false`` nothing is."""
     from shipgnc.controllers.obstacle_field import SWEEP_STEP_RAD, AvoidanceSettings, ObstacleField
     from shipgnc.controllers.velocity_obstacle import time_to_enter
     from shipgnc.core.scenario import parse_scenario
@@ -487,8 +488,12 @@ def test_the_turn_sweep_finds_the_first_course_of_a_turn_that_leads_into_a_targe
                                 "initial": {"position_m": [0, 0], "heading_deg": 0, "speed_mps": 0.5},
                                 "path": {"waypoints_m": [[0, 0], [100, 0]], "speed_mps": 0.5}},
                              "obstacles": [{"shape": "circle", "center_m": [0.0, 3 * L], "radius_m": 1.0}]})
+    # a static circle there: swept too (sweep_static, the default), unless switched off
     f2 = ObstacleField(static.obstacles, AvoidanceSettings.from_mapping({}), L, 0.43)
-    assert not f2.has_ships and f2._swept_course(0.0, math.radians(90.0), 0.0, 0.0, 0.5, f2.at(0.0), horizon) is None
+    c2 = f2._swept_course(0.0, math.radians(90.0), 0.0, 0.0, 0.5, f2.at(0.0), horizon)
+    assert not f2.has_ships and c2 is not None and 0.0 < c2 <= math.radians(90.0)
+    f3 = ObstacleField(static.obstacles, AvoidanceSettings.from_mapping({"sweep_static": False}), L, 0.43)
+    assert not f3.sweep_indices
 
 
 # A give-way crossing (tanker-model, the designed vf-smc; target from the starboard bow on course

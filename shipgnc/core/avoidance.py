@@ -78,6 +78,14 @@ class AvoidanceSettings:
         rule needs once the target is within its horizon. Not for give-way crossings (measured
         worse on kvlcc2, docs/ENCOUNTERS.md). Ours: 30 deg; 0 switches it off. Only with the
         COLREG rules (variant "reach").
+    sweep_static : bool
+        The turn sweep covers the static obstacles too, not only target ships (ours, variant
+        "reach" with the gate; moving circles, rectangles and polygons stay outside it): the
+        course the field corrects is the first course on the ship's turn from its
+        own course to the vector-field course that leads into a ConfP within the horizon, so a
+        sluggish ship turning back to its path after one obstacle does not sail into the next
+        one while the desired course still misses it (docs/AVOIDANCE.md, "The turn sweep over
+        static obstacles"). Default on; false: the sweep covers target ships only, as before.
     """
 
     enabled: bool = True
@@ -94,6 +102,7 @@ class AvoidanceSettings:
     horizon_lengths: float = 10.0
     vo_velocity: str = "relative"
     give_way_turn_rad: float = math.radians(30.0)
+    sweep_static: bool = True
 
     _DEG_KEYS = {"amplitude_deg": "amplitude_rad", "max_correction_deg": "max_correction_rad",
                  "escape_margin_deg": "escape_margin_rad", "give_way_turn_deg": "give_way_turn_rad"}
@@ -108,7 +117,7 @@ class AvoidanceSettings:
             raise ValueError(f"avoidance.variant: {self.variant!r} not allowed; allowed: 'reach', 'literal'")
         if self.vo_velocity not in ("relative", "absolute"):
             raise ValueError(f"avoidance.vo_velocity: {self.vo_velocity!r} not allowed; allowed: 'relative', 'absolute'")
-        for key in ("enabled", "risk_gate"):
+        for key in ("enabled", "risk_gate", "sweep_static"):
             if not isinstance(getattr(self, key), bool):
                 raise ValueError(f"avoidance.{key}: expected true or false")
         for key, (lo, hi) in _RANGES.items():
