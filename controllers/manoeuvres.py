@@ -217,9 +217,10 @@ def zigzag(plant, rudder_deg: float = 20.0, heading_deg: float | None = None, *,
                 "substeps": substeps, "first_side": first_side, "propeller_rps": n_c}
     result = _run(plant, "zigzag", ctrl, settings, speed_mps, limit_s, dt_s, substeps)
     if auto and len(ctrl.switch_steps) < int(n_reversals):
+        why = (f"the record's limit of {MAX_SAMPLES} samples of dt_s = {dt_s:g} s; a larger dt_s allows a longer one"
+               if limit_s == MAX_SAMPLES * dt_s else "heading_deg too large for this rudder?")
         raise ValueError(f"zigzag did not reach {n_reversals} rudder reversals within {limit_s:g} s "
-                         f"at {speed_mps:g} m/s (heading_deg too large for this rudder, or dt_s = {dt_s:g} s too "
-                         "short a sample for so long a record?)")
+                         f"at {speed_mps:g} m/s ({why})")
     psi = result.series("psi")
     result.metadata["manoeuvre"]["figures"] = zigzag_figures(
         result.time, psi - psi[0], result.series("delta_c"), b, first_side)

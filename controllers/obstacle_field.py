@@ -466,7 +466,7 @@ class ObstacleField:
         if self.sweep_indices and st.variant == "reach" and st.risk_gate:
             # the turn sweep (ours, Rule 8(d)): the field corrects the first course on the way
             # from the own course to chi_v that leads into a target ship's ConfP (or, with
-            # sweep_static, any obstacle's), not chi_v: a sluggish ship turning back to its path
+            # sweep_static, a static obstacle's), not chi_v: a sluggish ship turning back to its path
             # sails every course in between; with chi_v clear of a target beside it, it turned
             # across the target's bow, and with chi_v clear of the next static obstacle it sailed
             # into it before the gate saw the risk

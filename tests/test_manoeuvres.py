@@ -74,6 +74,20 @@ def test_any_plant_tanker_model_turns_and_pulls_out():
     assert figures(po)["decay_time_s"] > figures(stable)["decay_time_s"]
 
 
+def test_a_slow_full_scale_zigzag_runs_to_its_reversals():
+    """The 325 m esso-osaka-mss at 0.6 m/s (L/U = 542 s) needs about 3 100 s for its 20/20
+    zigzag: the automatic record scales with L/U (it stopped at 2 000 s). Within the sample
+    limit it says which limit it met."""
+    from shipgnc.controllers.manoeuvres import MAX_SAMPLES
+    from shipgnc.core.registry import make_plant
+    plant = make_plant("esso-osaka-mss")
+    res = zigzag(plant, 20.0, speed_mps=0.6, dt_s=1.0)
+    assert 2000.0 < res.time[-1] < MAX_SAMPLES * 1.0
+    assert res.metadata["manoeuvre"]["figures"]["n_reversals"] == 4
+    with pytest.raises(ValueError, match=f"{MAX_SAMPLES} samples of dt_s = 0.01 s"):
+        zigzag(plant, 20.0, speed_mps=0.6, dt_s=0.01)
+
+
 def test_bad_settings_raise_value_error_naming_the_field():
     plant = NomotoPlant()
     with pytest.raises(ValueError, match="rudder_deg"):
