@@ -330,8 +330,10 @@ class ObstacleField:
     def _swept_course(self, chi: float, chi_v: float, x: float, y: float, U: float, placed,
                       horizon_s: float) -> float | None:
         """The first course on the turn from the own course ``chi`` to ``chi_v`` (the short way,
-        in steps of SWEEP_STEP_RAD, the present course excluded) whose velocity relative to a
-        target ship enters its ConfP within ``horizon_s``; None when the whole turn is clear."""
+        in steps of SWEEP_STEP_RAD, the present course excluded) whose velocity relative to one
+        of the swept obstacles (``sweep_indices``: the target ships, and the static obstacles
+        with ``sweep_static``) enters its ConfP within ``horizon_s``; None when the whole turn
+        is clear."""
         turn = math.remainder(chi_v - chi, math.tau)
         n = int(abs(turn) / SWEEP_STEP_RAD)
         if n < 1:
