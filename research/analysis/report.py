@@ -159,11 +159,13 @@ def to_markdown(r: AnalysisReport) -> str:
                   f"| LS fit, first-order ODE | {z.first_direct.K_per_s:.4g} | {z.first_direct.T_s:.4g} | | | |", "",
                   f"Zigzag: nonlinear plant, |r| <= {z.max_rate_rad_s:.2g} rad/s; rudder effectiveness K/T: "
                   f"linear {lin.nomoto1.K_per_s / lin.nomoto1.T_s:.4g}, fitted {z.rudder_effectiveness_direct:.4g} 1/s^2.", ""]
-    if math.isnan(lin.nomoto2.T1_s):
+    complex_poles = math.isnan(lin.nomoto2.T1_s)
+    if complex_poles:
         lines += ["T1, T2 n/a: the linear sway-yaw poles are complex (an oscillatory mode, no real time "
                   "constants); the first-order form is the expansion at s = 0.", ""]
-    elif lin.nomoto1.T_s < 0:
-        lines += [f"T < 0: course-unstable hull (pole at {-1.0 / lin.nomoto2.T1_s:+.4f} 1/s); "
+    if lin.nomoto1.T_s < 0:
+        pole = "" if complex_poles else f" (pole at {-1.0 / lin.nomoto2.T1_s:+.4f} 1/s)"
+        lines += [f"T < 0: course-unstable hull{pole}; "
                   f"as eq. (7) with n1 = -1: K' = {-lin.nomoto1.K_per_s:.4g} 1/s, T' = {-lin.nomoto1.T_s:.4g} s.", ""]
     g = r.loop.gains
     lines += ["## Heading loop (SMC inside its boundary layer)", "",
