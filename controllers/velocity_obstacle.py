@@ -261,28 +261,76 @@ def time_to_enter(domain: ConflictDomain, x: float, y: float, vx: float, vy: flo
             cx, cy = domain.center_m
             return 0.0 if (x - cx) * vx + (y - cy) * vy <= 0.0 else math.inf
         return t_in if t_in <= t_out else math.inf
-    out = times_to_enter(domain, x, y, np.array([vx], float), np.array([vy], float))
-    return float(out[0])
+    # the ellipse in floats: the same operations as times_to_enter's (so the same numbers, IEEE
+    # arithmetic being the same in math and NumPy), at a twentieth of a one-element array's cost
+    pp, uu, pu = _normalised_ray(domain, x, y, vx, vy)
+    if pp <= 1.0:
+        return 0.0 if pu <= 0.0 else math.inf
+    disc = pu * pu - uu * (pp - 1.0)
+    if uu > 0.0 and pu < 0.0 and disc >= 0.0:
+        return (-pu - math.sqrt(disc)) / uu
+    return math.inf
 
 
 def times_to_enter(domain: ConflictDomain, x: float, y: float, vx, vy) -> np.ndarray:
     """:func:`time_to_enter` vectorised over relative velocities ``vx``, ``vy`` (arrays, m/s)."""
     if isinstance(domain, PolygonDomain):
         return _polygon_times_to_enter(domain, x, y, np.asarray(vx, float), np.asarray(vy, float))
+    pp, uu, pu = _normalised_ray(domain, x, y, np.asarray(vx, float), np.asarray(vy, float))
+    if pp <= 1.0:
+        return np.where(pu <= 0.0, 0.0, np.inf)
+    return _entry_from_terms(pp, uu, pu)
+
+
+def _normalised_ray(domain: ConflictDomain, x: float, y: float, vx, vy):
+    """(|p|^2, |u|^2, p.u) of the ray (x, y) + t (vx, vy) in the normalised frame of the
+    ellipse ``domain`` (where it is the unit circle): the ray enters at the smaller root of
+    |p + t u|^2 = 1. ``vx``, ``vy`` floats or arrays (the same operations on either)."""
     c, s = math.cos(domain.orientation_rad), math.sin(domain.orientation_rad)
     wx, wy = x - domain.center_m[0], y - domain.center_m[1]
     px, py = (c * wx + s * wy) / domain.semi_major_m, (-s * wx + c * wy) / domain.semi_minor_m
-    vx, vy = np.asarray(vx, float), np.asarray(vy, float)
     ux, uy = (c * vx + s * vy) / domain.semi_major_m, (-s * vx + c * vy) / domain.semi_minor_m
-    pp = px * px + py * py
-    uu, pu = ux * ux + uy * uy, px * ux + py * uy
-    if pp <= 1.0:
-        return np.where(pu <= 0.0, 0.0, np.inf)
+    return px * px + py * py, ux * ux + uy * uy, px * ux + py * uy
+
+
+def _entry_from_terms(pp, uu, pu) -> np.ndarray:
+    """Entry times (s) of rays that start outside the unit circle (pp > 1), arrays of the
+    terms of :func:`_normalised_ray`; inf for a ray that misses it or moves away."""
     disc = pu * pu - uu * (pp - 1.0)
     hit = (uu > 0.0) & (pu < 0.0) & (disc >= 0.0)
     with np.errstate(invalid="ignore", divide="ignore"):
         t = (-pu - np.sqrt(np.maximum(disc, 0.0))) / np.where(uu > 0.0, uu, 1.0)
     return np.where(hit, t, np.inf)
+
+
+class _StackedEllipses:
+    """k ellipse ConfPs moving at ``velocities``, seen from (x, y): :func:`times_to_enter` of each
+    for many own velocities in one pass (the same element operations, so the same numbers; one
+    set of NumPy calls for all k instead of one a ConfP). The terms that do not depend on the
+    velocity are formed once."""
+
+    def __init__(self, domains, velocities, x: float, y: float):
+        rows = []
+        for d, (ox, oy) in zip(domains, velocities):
+            c, s = math.cos(d.orientation_rad), math.sin(d.orientation_rad)
+            wx, wy = x - d.center_m[0], y - d.center_m[1]
+            px, py = (c * wx + s * wy) / d.semi_major_m, (-s * wx + c * wy) / d.semi_minor_m
+            rows.append((c, s, -s, d.semi_major_m, d.semi_minor_m, px, py, px * px + py * py, ox, oy))
+        # (k, 1) columns; -s kept apart: the single-ConfP code computes (-s) * v
+        (self.c, self.s, self.ns, self.a, self.b, self.px, self.py, self.pp,
+         self.ox, self.oy) = np.array(rows, dtype=float).T[:, :, None]
+        self.inside = any(r[7] <= 1.0 for r in rows)
+
+    def times(self, vx: np.ndarray, vy: np.ndarray) -> np.ndarray:
+        """(k, m) entry times (s) of the own velocities ``vx``, ``vy`` (m,)."""
+        c = self.c
+        rvx, rvy = vx - self.ox, vy - self.oy
+        ux, uy = (c * rvx + self.s * rvy) / self.a, (self.ns * rvx + c * rvy) / self.b
+        uu, pu = ux * ux + uy * uy, self.px * ux + self.py * uy
+        out = _entry_from_terms(self.pp, uu, pu)
+        if self.inside:   # from inside a ConfP: 0 unless moving out of it
+            out = np.where(self.pp <= 1.0, np.where(pu <= 0.0, 0.0, np.inf), out)
+        return out
 
 
 #: course offsets searched for an admissible velocity: 0, +5, -5, +10, -10, ... +180 deg (starboard first)
@@ -313,19 +361,34 @@ def nearest_admissible_course(domains, velocities, x: float, y: float, chi: floa
             continue                      # cannot be entered within the horizon at any course
         active.append(j)
 
+    # the ellipse ConfPs in one pass (rows of a matrix), each polygon on its own
+    ellipses = [j for j in active if not isinstance(domains[j], PolygonDomain)]
+    polygons = [j for j in active if isinstance(domains[j], PolygonDomain)]
+    sided = [] if pass_sides is None else [j for j in active if pass_sides[j] is not None]
+    row = {j: r for r, j in enumerate(ellipses + polygons)}
+    stacked = (_StackedEllipses([domains[j] for j in ellipses], [velocities[j] for j in ellipses], x, y)
+               if ellipses else None)
+
     def entry_times(offsets):
         courses = chi + offsets
         vx, vy = speed * np.cos(courses), speed * np.sin(courses)
-        t_min = np.full(courses.shape, np.inf)
-        for j in active:
+        if not active:
+            return np.full(courses.shape, np.inf)
+        if not polygons and not sided:
+            times = stacked.times(vx, vy)
+            return times[0] if len(ellipses) == 1 else times.min(axis=0)
+        times = np.empty((len(active), courses.size))
+        if stacked is not None:
+            times[:len(ellipses)] = stacked.times(vx, vy)
+        for j in polygons:
             (ox, oy) = velocities[j]
-            tj = times_to_enter(domains[j], x, y, vx - ox, vy - oy)
-            if pass_sides is not None and pass_sides[j] is not None:
-                dx, dy = centres[j][0] - x, centres[j][1] - y
-                cross = (vx - ox) * dy - (vy - oy) * dx        # > 0: obstacle to starboard of the velocity
-                tj = np.where(pass_sides[j] * cross < 0.0, tj, 0.0)
-            t_min = np.minimum(t_min, tj)
-        return t_min
+            times[row[j]] = times_to_enter(domains[j], x, y, vx - ox, vy - oy)
+        for j in sided:
+            (ox, oy) = velocities[j]
+            dx, dy = centres[j][0] - x, centres[j][1] - y
+            cross = (vx - ox) * dy - (vy - oy) * dx        # > 0: obstacle to starboard of the velocity
+            times[row[j]] = np.where(pass_sides[j] * cross < 0.0, times[row[j]], 0.0)
+        return times.min(axis=0)   # the earliest entry of each course (min is exact: any order)
 
     t_min = entry_times(_OFFSETS)
     ok = t_min > horizon_s
