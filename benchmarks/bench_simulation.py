@@ -19,6 +19,11 @@
 * **solve_ivp loop** (:func:`reference_loop`): the loop written the obvious way, the controller
   then ``scipy.integrate.solve_ivp`` (RK45) over each control interval.
 
+``simulate()`` runs ``vf-smc`` without obstacles as one compiled closed-loop step
+(:mod:`shipgnc.core.fused_loop`) on the 3-DOF hulls; the column "simulate(), Python controller"
+is the same call with ``fuse=False`` (the Python controller each step, the compiled RK4), which
+is what ``simulate()`` does for every other stack. Both give the same states bit for bit.
+
 Every variant runs the same controller, scenario and plant in the same process, interleaved,
 and is timed in CPU time of this process (``time.process_time``), so other jobs on a shared
 machine change the ratios little; the table gives medians.
@@ -265,9 +270,10 @@ def _cpu(fn) -> float:
 def main(quick: bool = False) -> str:
     base = load_scenario("offset-start")
     rows = ["| plant | simulate() median (ms) | issue-time single run (ms) | speed-up vs issue time | "
+            "simulate(), Python controller (ms) | its speed-up vs issue time | "
             "previous loop, today's controller (ms) | speed-up vs previous loop | real-time factor | "
             "solve_ivp loop (ms) | speed-up vs solve_ivp | identical states | target |",
-            "|---|---|---|---|---|---|---|---|---|---|---|"]
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     repeats = 5 if quick else 25
     loop_rows = ["| plant | simulate() loop, replayed controller (us/step) | previous loop (us/step) | speed-up |",
                  "|---|---|---|---|"]
@@ -276,16 +282,19 @@ def main(quick: bool = False) -> str:
         plant = make_plant(plant_name)
         obs_issue = issue_time_observe(plant)
         new = simulate(sc, make_controller("vf-smc"), plant, compile_step=True)   # compile (cached) and warm up
+        py = simulate(sc, make_controller("vf-smc"), plant, compile_step=True, fuse=False)
         old = previous_simulate(sc, make_controller("vf-smc"), plant)
         issue = previous_simulate(sc, issue_time_controller(), plant, observe=obs_issue)
-        same = ("yes" if np.array_equal(new.states, old.states) and np.array_equal(new.states, issue.states)
-                else f"max diff {max(np.max(np.abs(new.states - o.states)) for o in (old, issue)):.1e}")
-        t_new, t_old, t_issue = [], [], []
-        for _ in range(repeats):  # interleaved, so a burst of load hits all three
+        same = ("yes" if all(np.array_equal(new.states, o.states) for o in (py, old, issue))
+                else f"max diff {max(np.max(np.abs(new.states - o.states)) for o in (py, old, issue)):.1e}")
+        t_new, t_py, t_old, t_issue = [], [], [], []
+        for _ in range(repeats):  # interleaved, so a burst of load hits all four
             t_new.append(_cpu(lambda: simulate(sc, make_controller("vf-smc"), plant)))
+            t_py.append(_cpu(lambda: simulate(sc, make_controller("vf-smc"), plant, fuse=False)))
             t_old.append(_cpu(lambda: previous_simulate(sc, make_controller("vf-smc"), plant)))
             t_issue.append(_cpu(lambda: previous_simulate(sc, issue_time_controller(), plant, observe=obs_issue)))
         med, med_old, med_issue = statistics.median(t_new), statistics.median(t_old), statistics.median(t_issue)
+        med_py = statistics.median(t_py)
         ref = statistics.median(_cpu(lambda: reference_loop(sc, make_controller("vf-smc"), plant))
                                 for _ in range(1 if quick else 3))
         replay = Replay(new)
@@ -307,7 +316,7 @@ def main(quick: bool = False) -> str:
                 verdict += " (its quartiles straddle 2x)"
             target = f">= 2x the issue-time run: {verdict}"
         rows.append(f"| {plant_name} | {med * 1e3:.2f} | {med_issue * 1e3:.2f} | {ratio:.2f}x ({q1:.2f}-{q3:.2f}) | "
-                    f"{med_old * 1e3:.2f} | "
+                    f"{med_py * 1e3:.2f} | {med_issue / med_py:.2f}x | {med_old * 1e3:.2f} | "
                     f"{med_old / med:.2f}x | {sc.duration_s / med:,.0f} | "
                     f"{ref * 1e3:,.0f} | {ref / med:,.0f}x | {same} | {target} |")
     rows.append("")

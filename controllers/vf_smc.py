@@ -2,6 +2,7 @@
 the integral sliding-mode heading autopilot (eq. 10) and a surge-speed controller."""
 from __future__ import annotations
 
+from shipgnc.controllers import fused as _fused  # noqa: F401  (registers the compiled twin with the kernel)
 from shipgnc.controllers.smc import HeadingSMC, SMCAutopilot, SpeedPI
 from shipgnc.controllers.vector_field import VectorFieldGuidance
 from shipgnc.core.avoidance import AvoidanceSettings

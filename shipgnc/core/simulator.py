@@ -58,12 +58,17 @@ def package_versions() -> dict[str, str]:
 
 
 def simulate(scenario: Scenario, controller, plant=None, *, seed: int | None = 0,
-             duration_s: float | None = None, compile_step: bool | str = "auto") -> Result:
+             duration_s: float | None = None, compile_step: bool | str = "auto", fuse: bool = True) -> Result:
     """Run ``controller`` on ``scenario`` (plant from the scenario unless given).
 
     ``compile_step`` chooses the RK4 step: the compiled twin (:mod:`shipgnc.core.compiled_step`,
     ``"auto"``: when cached, or once this process has run enough steps of this plant), always
     (True) or never (False, CasADi's virtual machine). Both give the same numbers.
+
+    ``fuse`` (default True): a controller with a compiled closed-loop twin
+    (:mod:`shipgnc.core.fused_loop`; ``vf-smc`` without obstacles) runs as one compiled step
+    with the plant's RK4, under the same ``compile_step`` rule; the numbers are the Python
+    controller's, bit for bit. False always calls the Python controller.
     """
     from shipgnc.core.registry import make_plant
     if plant is None:
@@ -103,6 +108,20 @@ def simulate(scenario: Scenario, controller, plant=None, *, seed: int | None = 0
 
     wall0 = _time.perf_counter()
     controller.reset(scenario, plant, seed)
+    twin = None
+    if fuse and compile_step is not False and n_steps > 0:
+        from shipgnc.core.fused_loop import find_twin, first_step_matches, run_fused
+        twin = find_twin(controller, scenario, plant, h, sim.substeps, compile_step)
+        if twin is not None:
+            # the twin's first step against the Python controller's (then reset again)
+            same = first_step_matches(twin, controller, states[0], plant)
+            controller.reset(scenario, plant, seed)
+            if same:
+                info_arrays, last, status, message, success = run_fused(twin, scenario, plant, states, commands,
+                                                                        n_steps)
+                return finish_run(scenario, plant, states, commands, info_arrays, last, status, message, success,
+                                  _time.perf_counter() - wall0, seed=seed, controller_name=twin.name,
+                                  controller_params=controller.describe())
     observe = plant.observe
     isfinite = math.isfinite
     # arrival, inlined: distance to the last waypoint and along-track position past its end
