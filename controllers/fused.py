@@ -21,9 +21,10 @@ a scenario without obstacles, or avoidance disabled) and
 the Python controller. The path tracker stays in Python (the twin reports when the next state
 reaches the end of its segment).
 
-Compiling, as for the RK4 step (:mod:`shipgnc.core.compiled_step`): a cached library is used at
-once; a new one (about 1 s) is built when ``compile_step=True`` or once this process has run
-``COMPILE_AFTER_STEPS`` steps of the plant; ``compile_step=False`` never fuses.
+Compiling, as for the RK4 step (:mod:`shipgnc.core.compiled_step`): where the plant's RK4 step is
+compiled, a cached library is used at once, and a new one (about 1 s) is built when
+``compile_step=True`` or once this process has run ``COMPILE_AFTER_STEPS`` steps of the plant;
+``compile_step=False``, or a plant whose step runs in the virtual machine, never fuses.
 """
 from __future__ import annotations
 
@@ -147,12 +148,18 @@ class _Entry:
 
     def function(self, mode, reference: bool):
         fn = self.compiled.get(reference)
+        if fn is None and mode is not True and step_for(self.plant, self.h_s, self.substeps).compiled is None:
+            # the plant's RK4 step itself runs in the virtual machine (a sweep over plant parameter
+            # sets, each new): no library is looked up (building the graph to hash it takes ~15 ms)
+            return None
         if fn is None and reference not in self._looked_up:
             self._looked_up.add(reference)
             fn = compiled_function(_closed_loop(self.plant, self.h_s, self.substeps, reference), build=False)
         if fn is None and reference not in self._failed and (
                 mode is True or step_for(self.plant, self.h_s, self.substeps).steps >= COMPILE_AFTER_STEPS):
-            fn = compiled_function(_closed_loop(self.plant, self.h_s, self.substeps, reference), build=True)
+            fn = compiled_function(_closed_loop(self.plant, self.h_s, self.substeps, reference), build=True,
+                                   what="the closed-loop step of vf-smc",
+                                   fallback="vf-smc runs its Python controller (the same numbers)")
             if fn is None:
                 self._failed.add(reference)
         if fn is not None:

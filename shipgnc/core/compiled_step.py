@@ -84,7 +84,8 @@ def _locked(path: Path):
             fcntl.flock(fh, fcntl.LOCK_UN)
 
 
-def compiled_function(fn: ca.Function, *, build: bool = True) -> ca.Function | None:
+def compiled_function(fn: ca.Function, *, build: bool = True, what: str = "the RK4 step",
+                      fallback: str = "the RK4 step runs in CasADi's virtual machine") -> ca.Function | None:
     """The compiled twin of ``fn`` (same name, inputs and outputs), from the disk cache or built now.
 
     Parameters
@@ -93,6 +94,8 @@ def compiled_function(fn: ca.Function, *, build: bool = True) -> ca.Function | N
         A function of numeric inputs (no free symbols).
     build : bool
         Compile when the cache has no entry; with False only a cached library is returned.
+    what, fallback : str
+        What is compiled and what happens without it, for the announcement and the warnings.
 
     Returns
     -------
@@ -109,7 +112,7 @@ def compiled_function(fn: ca.Function, *, build: bool = True) -> ca.Function | N
 
     return cached_library(name, fn.serialize(), write_source, lambda lib: ca.external(name, str(lib)),
                           lambda lib: probe_in_child(_PROBE, name, lib), COMPILE_FLAGS, build=build,
-                          what="the RK4 step", fallback="the RK4 step runs in CasADi's virtual machine")
+                          what=what, fallback=fallback)
 
 
 def cached_library(name: str, identity: str, write_source, load, probe, flags: tuple[str, ...], *,
