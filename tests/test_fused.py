@@ -149,6 +149,11 @@ def test_segments_switch_and_integrators_saturate(count_fused, designed):
     assert ctl_fast.guidance.tracker.k == ctl_slow.guidance.tracker.k == 3
     assert ctl_fast.autopilot.heading.psi_ref == ctl_slow.autopilot.heading.psi_ref
     assert ctl_fast.autopilot.heading.r_ref == ctl_slow.autopilot.heading.r_ref
+    # a shorter run than the scenario's (simulate's duration_s): the same steps and message
+    short = [simulate(sc, make_controller("vf-smc"), plant, compile_step=True, duration_s=7.25, fuse=f)
+             for f in (True, False)]
+    assert_identical(*short)
+    assert short[0].message == "reached the scenario duration (7.25 s)"
 
 
 @pytest.mark.parametrize("why", ["obstacle", "nomoto", "fuse=False", "compile_step=False", "los-smc", "ilos-smc",

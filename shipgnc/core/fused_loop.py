@@ -98,8 +98,10 @@ def first_step_matches(twin: FusedTwin, controller, x0: np.ndarray, plant) -> bo
             and np.array_equal(np.array(got), np.array(want), equal_nan=True))
 
 
-def run_fused(twin: FusedTwin, scenario, plant, states: np.ndarray, commands: np.ndarray, n_steps: int):
-    """The loop of ``simulate()`` on the fused twin. ``states[0]`` holds the initial state.
+def run_fused(twin: FusedTwin, scenario, plant, states: np.ndarray, commands: np.ndarray, n_steps: int,
+              duration_s: float | None = None):
+    """The loop of ``simulate()`` on the fused twin for ``n_steps`` steps of the run's
+    ``duration_s`` (default the scenario's). ``states[0]`` holds the initial state.
 
     Returns ``(info_arrays, last, status, message, success)`` as the Python loop leaves them
     (``states`` and ``commands`` filled in place up to ``last``).
@@ -146,7 +148,8 @@ def run_fused(twin: FusedTwin, scenario, plant, states: np.ndarray, commands: np
     twin.set_segment(p_mv, k_seg)
     seg_end = twin.segment_end_m(k_seg)
     i_along, i_dist2, i_past = 4 + n_info, 5 + n_info, 6 + n_info
-    status, message, success = "timeout", f"reached the scenario duration ({scenario.duration_s:g} s)", True
+    duration = scenario.duration_s if duration_s is None else duration_s
+    status, message, success = "timeout", f"reached the scenario duration ({duration:g} s)", True
     last = n_steps
     for k in range(n_steps):
         trig()

@@ -118,7 +118,7 @@ def simulate(scenario: Scenario, controller, plant=None, *, seed: int | None = 0
             controller.reset(scenario, plant, seed)
             if same:
                 info_arrays, last, status, message, success = run_fused(twin, scenario, plant, states, commands,
-                                                                        n_steps)
+                                                                        n_steps, duration)
                 return finish_run(scenario, plant, states, commands, info_arrays, last, status, message, success,
                                   _time.perf_counter() - wall0, seed=seed, controller_name=twin.name,
                                   controller_params=controller.describe())
