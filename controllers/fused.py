@@ -185,6 +185,10 @@ def fused_vf_smc(controller, scenario, plant, h_s: float, substeps: int, mode) -
         return None
     g, ap = controller.guidance, controller.autopilot
     hd, sp = ap.heading, ap.speed
+    try:   # the feed-forward is solved here; a failure is the Python loop's to report (at t = 0)
+        n_ff = float(sp.ff(g.speed))
+    except Exception:
+        return None
     lo, hi = plant.input_bounds()
     path = scenario.path
     lx0, ly0, _, llen, lc, ls = path._segments[-1]
@@ -194,7 +198,7 @@ def fused_vf_smc(controller, scenario, plant, h_s: float, substeps: int, mode) -
               "n1": hd.model.n1, "two_lam": hd._two_lam, "lam2": hd._lam2, "K_d": hd.K_d, "eta": hd.eta,
               "phi": hd.phi, "dt_h": hd.dt, "rudder_max": hd.rudder_max,
               "anti_windup": 1.0 if hd.anti_windup else 0.0, "r_d": 0.0, "r_d_dot": 0.0,
-              "kp": sp.kp, "ki": sp.ki, "n_ff": sp.ff(g.speed), "pi_lo": sp.lo, "pi_hi": sp.hi, "dt_u": sp.dt,
+              "kp": sp.kp, "ki": sp.ki, "n_ff": n_ff, "pi_lo": sp.lo, "pi_hi": sp.hi, "dt_u": sp.dt,
               "lo0": float(lo[0]), "hi0": float(hi[0]), "lo1": float(lo[1]), "hi1": float(hi[1]),
               "cx": float(plant.current_ned_mps[0]), "cy": float(plant.current_ned_mps[1]),
               "xe": float(xe), "ye": float(ye), "lx0": lx0, "ly0": ly0, "lc": lc, "ls": ls, "llen": llen,

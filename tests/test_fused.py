@@ -229,3 +229,24 @@ def test_non_finite_command_and_infinite_heading_are_reported_as_the_python_loop
         else:
             assert (status, success) == ("controller-error", False)
             assert message == "controller stand-in returned a non-finite command (nan, 2.0) at t=0.30 s"
+
+
+def test_a_feed_forward_that_fails_is_reported_by_the_python_loop(monkeypatch):
+    """The twin solves the propeller feed-forward when it is built; if that raises, the run is the
+    Python loop's, which reports the controller error at t = 0 instead of raising."""
+    sc = _scenario(duration_s=5.0)
+    plant = make_plant("tanker-model")
+    ctl = make_controller("vf-smc")
+
+    original = type(plant).propeller_for_speed
+    calls = []
+
+    def broken(self, speed_mps):   # the initial state's call succeeds, the controller's fails
+        calls.append(speed_mps)
+        if len(calls) > 1:
+            raise ValueError("no self-propulsion point")
+        return original(self, speed_mps)
+    monkeypatch.setattr(type(plant), "propeller_for_speed", broken)
+    result = simulate(sc, ctl, plant, compile_step=True)
+    assert result.status == "controller-error" and not result.success
+    assert "no self-propulsion point" in result.message and "t=0.00 s" in result.message
