@@ -250,3 +250,24 @@ def test_a_feed_forward_that_fails_is_reported_by_the_python_loop(monkeypatch):
     result = simulate(sc, ctl, plant, compile_step=True)
     assert result.status == "controller-error" and not result.success
     assert "no self-propulsion point" in result.message and "t=0.00 s" in result.message
+
+
+def test_building_the_twin_is_kept_out_of_the_wall_time(monkeypatch):
+    """A twin that takes 0.5 s to load or compile (a stand-in for the first compile): the run's
+    wall_time_s is the loop's, not the build's (as for the NMPC's compile)."""
+    import time
+    original = fused.fused_vf_smc
+
+    def slow(*args, **kwargs):
+        time.sleep(0.5)
+        return original(*args, **kwargs)
+    monkeypatch.setattr(fused_loop, "FUSERS", [slow])
+    calls = []
+    monkeypatch.setattr(fused_loop, "run_fused", lambda *a, **k: calls.append(1) or _original_run_fused(*a, **k))
+    sc = _scenario(duration_s=20.0)
+    result = simulate(sc, make_controller("vf-smc"), make_plant("tanker-model"), compile_step=True)
+    assert calls, "the fused loop did not run"
+    assert result.wall_time_s < 0.25, result.wall_time_s
+
+
+_original_run_fused = fused_loop.run_fused

@@ -111,7 +111,10 @@ def simulate(scenario: Scenario, controller, plant=None, *, seed: int | None = 0
     twin = None
     if fuse and compile_step is not False and n_steps > 0:
         from shipgnc.core.fused_loop import find_twin, first_step_matches, run_fused
+        t_lookup = _time.perf_counter()
         twin = find_twin(controller, scenario, plant, h, sim.substeps, compile_step)
+        # loading or compiling the twin's library is not the run's time (as the NMPC's compile)
+        wall0 += _time.perf_counter() - t_lookup
         if twin is not None:
             # the twin's first step against the Python controller's (then reset again)
             same = first_step_matches(twin, controller, states[0], plant)
