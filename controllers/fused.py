@@ -233,5 +233,5 @@ def fused_vf_smc(controller, scenario, plant, h_s: float, substeps: int, mode) -
         if reference:
             hd.psi_ref, hd.r_ref = float(a[nx + 2]), float(a[nx + 3])
 
-    return FusedTwin(controller.name, fn, params, 4 if reference else 2, INFO_KEYS, set_segment, segment_of,
-                     segment_end_m, sync, initial_aux)
+    return FusedTwin(controller.name, fn, params, INFO_KEYS, set_segment, segment_of, segment_end_m, sync,
+                     initial_aux)

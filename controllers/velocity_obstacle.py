@@ -286,11 +286,23 @@ def _normalised_ray(domain: ConflictDomain, x: float, y: float, vx, vy):
     """(|p|^2, |u|^2, p.u) of the ray (x, y) + t (vx, vy) in the normalised frame of the
     ellipse ``domain`` (where it is the unit circle): the ray enters at the smaller root of
     |p + t u|^2 = 1. ``vx``, ``vy`` floats or arrays (the same operations on either)."""
+    c, s, px, py = _normalised_position(domain, x, y)
+    ux, uy = _normalised_velocity(c, s, domain.semi_major_m, domain.semi_minor_m, vx, vy)
+    return px * px + py * py, ux * ux + uy * uy, px * ux + py * uy
+
+
+def _normalised_position(domain: ConflictDomain, x: float, y: float):
+    """(cos, sin of the ellipse's orientation, p_x, p_y): the point (x, y) in the ellipse's
+    normalised frame."""
     c, s = math.cos(domain.orientation_rad), math.sin(domain.orientation_rad)
     wx, wy = x - domain.center_m[0], y - domain.center_m[1]
-    px, py = (c * wx + s * wy) / domain.semi_major_m, (-s * wx + c * wy) / domain.semi_minor_m
-    ux, uy = (c * vx + s * vy) / domain.semi_major_m, (-s * vx + c * vy) / domain.semi_minor_m
-    return px * px + py * py, ux * ux + uy * uy, px * ux + py * uy
+    return c, s, (c * wx + s * wy) / domain.semi_major_m, (-s * wx + c * wy) / domain.semi_minor_m
+
+
+def _normalised_velocity(c, s, a, b, vx, vy):
+    """(u_x, u_y): the velocity (vx, vy) in the normalised frame of an ellipse of orientation
+    cos ``c``, sin ``s`` and semi-axes ``a``, ``b`` (floats or broadcastable arrays)."""
+    return (c * vx + s * vy) / a, (-s * vx + c * vy) / b
 
 
 def _entry_from_terms(pp, uu, pu) -> np.ndarray:
@@ -312,20 +324,16 @@ class _StackedEllipses:
     def __init__(self, domains, velocities, x: float, y: float):
         rows = []
         for d, (ox, oy) in zip(domains, velocities):
-            c, s = math.cos(d.orientation_rad), math.sin(d.orientation_rad)
-            wx, wy = x - d.center_m[0], y - d.center_m[1]
-            px, py = (c * wx + s * wy) / d.semi_major_m, (-s * wx + c * wy) / d.semi_minor_m
-            rows.append((c, s, -s, d.semi_major_m, d.semi_minor_m, px, py, px * px + py * py, ox, oy))
-        # (k, 1) columns; -s kept apart: the single-ConfP code computes (-s) * v
-        (self.c, self.s, self.ns, self.a, self.b, self.px, self.py, self.pp,
+            c, s, px, py = _normalised_position(d, x, y)
+            rows.append((c, s, d.semi_major_m, d.semi_minor_m, px, py, px * px + py * py, ox, oy))
+        # (k, 1) columns
+        (self.c, self.s, self.a, self.b, self.px, self.py, self.pp,
          self.ox, self.oy) = np.array(rows, dtype=float).T[:, :, None]
-        self.inside = any(r[7] <= 1.0 for r in rows)
+        self.inside = bool(np.any(self.pp <= 1.0))
 
     def times(self, vx: np.ndarray, vy: np.ndarray) -> np.ndarray:
         """(k, m) entry times (s) of the own velocities ``vx``, ``vy`` (m,)."""
-        c = self.c
-        rvx, rvy = vx - self.ox, vy - self.oy
-        ux, uy = (c * rvx + self.s * rvy) / self.a, (self.ns * rvx + c * rvy) / self.b
+        ux, uy = _normalised_velocity(self.c, self.s, self.a, self.b, vx - self.ox, vy - self.oy)
         uu, pu = ux * ux + uy * uy, self.px * ux + self.py * uy
         out = _entry_from_terms(self.pp, uu, pu)
         if self.inside:   # from inside a ConfP: 0 unless moving out of it

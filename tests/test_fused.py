@@ -215,7 +215,7 @@ def test_non_finite_command_and_infinite_heading_are_reported_as_the_python_loop
         d = ca.if_else(step >= 3.0, math.nan, 0.1) if not bad_heading else ca.if_else(step >= 3.0, math.nan, 0.1)
         out = ca.vertcat(d, 2.0, d, 2.0, step, 2.0 * step, 0.0, 1e9, -1.0)
         fn = ca.Function("stand_in", [a, p], [x_next, out])
-        twin = fused_loop.FusedTwin("stand-in", fn, np.zeros(1), 1, ("k", "twice"), lambda p, k: None,
+        twin = fused_loop.FusedTwin("stand-in", fn, np.zeros(1), ("k", "twice"), lambda p, k: None,
                                     lambda x, y: 0, lambda k: math.inf, lambda a: None, lambda x0: [0.0])
         sc = _scenario(duration_s=2.0, stop_on_arrival=False)
         plant = make_plant("tanker-model")

@@ -45,7 +45,7 @@ class FusedTwin:
     """A controller's compiled closed-loop step for one run.
 
     ``name`` is the controller's (for messages). ``function(a, p) -> (a_next, out)``: ``a`` the augmented state (the plant's ``nx`` states,
-    then the controller's ``n_aux`` integrators), ``p`` the run's parameters; ``out`` holds the
+    then the controller's states, ``initial_aux(x0)`` at the start), ``p`` the run's parameters; ``out`` holds the
     raw command ``(delta_c, n_c)``, the saturated command, the info values in the order of
     ``info_keys``, then the along-track distance of the *next* state on the present segment, the
     squared distance of the present state to the final waypoint and its along-track position past
@@ -59,7 +59,6 @@ class FusedTwin:
     name: str
     function: object
     params: np.ndarray
-    n_aux: int
     info_keys: tuple[str, ...]
     set_segment: Callable
     segment_of: Callable
@@ -80,10 +79,7 @@ def find_twin(controller, scenario, plant, h_s: float, substeps: int, mode) -> F
 def first_step_matches(twin: FusedTwin, controller, x0: np.ndarray, plant) -> bool:
     """Whether the twin's first step gives the Python controller's command and info, bit for bit
     (NaN equal to NaN). Leaves the controller advanced by one step: the caller resets it."""
-    nx = plant.nx
-    a = np.zeros(nx + twin.n_aux)
-    a[:nx] = x0
-    a[nx:] = twin.initial_aux(x0)
+    a = np.concatenate([np.asarray(x0, dtype=float), twin.initial_aux(x0)])
     p = twin.params.copy()
     twin.set_segment(p, twin.segment_of(float(x0[0]), float(x0[1])))
     _, out = twin.function(a, p)
@@ -109,14 +105,12 @@ def run_fused(twin: FusedTwin, scenario, plant, states: np.ndarray, commands: np
     sim = scenario.simulation
     h = sim.control_period_s
     nx = plant.nx
-    n_aux = twin.n_aux
     keys = twin.info_keys
     n_info = len(keys)
     n_out = 4 + n_info + 3
     table = np.full((n_steps + 1, n_info), np.nan)
-    xa, xb = np.zeros(nx + n_aux), np.zeros(nx + n_aux)
-    xa[:nx] = states[0]
-    xa[nx:] = twin.initial_aux(states[0])
+    xa = np.concatenate([states[0], twin.initial_aux(states[0])])
+    xb = np.zeros_like(xa)
     out = np.zeros(n_out)
     p = twin.params.copy()
     fn = twin.function
