@@ -24,7 +24,10 @@ def _every_operation():
              ca.logic_or(a > b, c > d), ca.if_else(a < c, b * d, 0), ca.fmod(a, b), -a, ca.sqrt(ca.fabs(b)),
              ca.sin(a), ca.cos(b), ca.tan(c), ca.exp(d), ca.log(ca.fabs(a) + 1), ca.tanh(b), ca.atan(c),
              ca.floor(a), ca.ceil(b), ca.logic_not(a < b), ca.sign(c - 0.25), 2 * a, 1 / b, a * a,
-             ca.copysign(a, c - 0.25), ca.fabs(d) ** 2.5, p * ca.sin(q) + 0.1, q / (1 + p * p)]
+             ca.copysign(a, c - 0.25), ca.fabs(d) ** 2.5, p * ca.sin(q) + 0.1, q / (1 + p * p),
+             # the sine and cosine of one value (one sincos call), taken again as new nodes
+             ca.sin(a) * ca.cos(a), ca.cos(a) - ca.sin(a), ca.cos(c + d) / (2 + ca.cos(c + d)),
+             ca.fmin(ca.fmax(p, c), q)]
     return ca.Function("every_op", [x, u], [ca.vertcat(*terms)])
 
 
@@ -36,6 +39,15 @@ def test_every_operation_is_translated():
     assert (set(lane_step._BINARY) | set(lane_step._UNARY)) - used == {"ASSIGN"}
     src = lane_step.lane_source(fn)
     assert src is not None and "step_lanes" in src
+    # sin(a), taken twice as separate nodes, and cos(a) are one sincos call
+    assert src.count("SINCOS(w") == 1 and "fmin(" not in src and "fmax(" not in src
+
+
+def test_the_lane_group_is_inlined_into_each_target_clone():
+    """Each target clone of step_lanes vectorises the lane group for its own instruction set
+    only if the group is inlined into it (a separate group() is compiled once, for SSE2)."""
+    src = lane_step.lane_source(_every_operation())
+    assert "always_inline" in src.split("void group(")[0].splitlines()[-1]
 
 
 @needs_cc
@@ -47,6 +59,7 @@ def test_every_operation_equals_casadi_generated_code_bit_for_bit():
     x[::5, 1] = x[::5, 0]            # ties for ==, <=, fmin/fmax
     x[::7, 2] = 0.25                 # sign(0)
     x[::11, 1] = -0.0
+    x[3::13, 2], x[5::17, 0] = np.nan, -0.0   # fmin/fmax of NaN and of signed zeros, as glibc's
     u = rng.uniform(-2.0, 2.0, (m, 2))
     reference = compiled_function(fn)
     got = lane_step.lane_function(fn, reference, x, u)

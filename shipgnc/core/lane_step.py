@@ -5,13 +5,19 @@ batch it repeats that code ship by ship, so the CPU's vector units idle. Here th
 algorithm (the same instructions, in the same order) is written out again with every work
 variable an array of :data:`LANES` ships; each run of instructions between libm calls is one
 loop over the ships, which the C compiler turns into vector instructions (AVX-512, AVX2 or
-SSE2: ``target_clones`` on GCC picks the widest the CPU has when the library is loaded). Sines,
-cosines and the other libm calls stay scalar, each in a loop of its own, so every value is the
-one the scalar code computes:
+SSE2: ``target_clones`` on GCC picks the widest the CPU has when the library is loaded; the lane
+group is forced inline into each clone, or it would be compiled once, for SSE2 only, as it was
+until 2026-12-25). Sines, cosines and the other libm calls stay scalar, each in a loop of its
+own, so every value is the one the scalar code computes:
 
 * ``-ffp-contract=off``: no fused multiply-add (it would round differently);
 * ``-fno-math-errno``: ``sqrt`` becomes the vector instruction (correctly rounded either way);
-* no ``-ffast-math``, and libm's scalar ``sin``/``cos``, not a vector math library.
+* no ``-ffast-math``, and libm's scalar ``sin``/``cos``, not a vector math library;
+* the sine and the cosine of one value are one ``sincos`` call (glibc computes the same bits as
+  ``sin`` and ``cos``: checked on 7.5 million arguments from 1e-300 to 1e300, and by the
+  acceptance check below), and a repeated one is computed once;
+* ``fmin``/``fmax`` are written as the selects glibc computes (``a < b || b != b ? a : b``:
+  NaN and signed zeros as glibc's), which vectorise.
 
 Before a lane step is used, it is evaluated beside the step ``simulate()`` runs on states and
 inputs spread over the plant's envelope and must agree **bit for bit**; otherwise, or for a
@@ -34,16 +40,20 @@ import warnings
 import casadi as ca
 import numpy as np
 
-from shipgnc.core.compiled_step import cached_library, probe_in_child
+from shipgnc.core.compiled_step import BATCH_CHUNK, cached_library, probe_in_child
 
-#: ships advanced by one vector instruction (4 doubles: one AVX2 register; fastest measured)
-LANES = 4
+#: ships a lane group advances together (a multiple of the vector width: 16 doubles are two
+#: AVX-512 or four AVX2 registers). Measured on the five built-in plants (AMD EPYC with AVX-512,
+#: 1 024 ships): 16 lanes 0-20 % faster a ship-step than 8 and 4. It divides
+#: :data:`~shipgnc.core.compiled_step.BATCH_CHUNK`, the multiple the batch is padded to
+LANES = 16
+assert BATCH_CHUNK % LANES == 0, "BATCH_CHUNK must be a whole number of lane groups"
 LANE_FLAGS = ("-O3", "-ffp-contract=off", "-fno-math-errno")
 
 _OP = {getattr(ca, n): n[3:] for n in dir(ca) if n.startswith("OP_")}
 # CasADi's own C for each operation (casadi_math<T>::print), on the lanes' operands a and b
-_BINARY = {"ADD": "{a}+{b}", "SUB": "{a}-{b}", "MUL": "{a}*{b}", "DIV": "{a}/{b}", "FMIN": "fmin({a},{b})",
-           "FMAX": "fmax({a},{b})", "POW": "pow({a},{b})", "CONSTPOW": "pow({a},{b})",
+_BINARY = {"ADD": "{a}+{b}", "SUB": "{a}-{b}", "MUL": "{a}*{b}", "DIV": "{a}/{b}", "FMIN": "(({a}<{b}||{b}!={b})?{a}:{b})",
+           "FMAX": "(({a}>{b}||{b}!={b})?{a}:{b})", "POW": "pow({a},{b})", "CONSTPOW": "pow({a},{b})",
            "ATAN2": "atan2({a},{b})", "LT": "({a}<{b})", "LE": "({a}<={b})", "EQ": "({a}=={b})",
            "NE": "({a}!={b})", "AND": "({a}&&{b})", "OR": "({a}||{b})", "IF_ELSE_ZERO": "({a}?{b}:0)",
            "FMOD": "fmod({a},{b})", "COPYSIGN": "copysign({a},{b})"}
@@ -54,14 +64,15 @@ _UNARY = {"ASSIGN": "{a}", "NEG": "(-{a})", "SQ": "{a}*{a}", "TWICE": "2.*{a}", 
           "SIGN": "({a}<0?-1.:({a}>0?1.:{a}))"}
 
 #: operations whose libm call GCC does not vectorise without a vector math library (sqrt, fabs,
-#: floor and ceil it turns into exact vector instructions)
+#: floor and ceil it turns into exact vector instructions; fmin and fmax are written out as the
+#: selects glibc computes, which it vectorises too)
 _SCALAR_CALLS = frozenset({"SIN", "COS", "TAN", "EXP", "LOG", "TANH", "ATAN", "ATAN2", "POW", "CONSTPOW",
-                           "FMIN", "FMAX", "FMOD", "COPYSIGN"})
+                           "FMOD", "COPYSIGN"})
 
 _PROBE = ("import sys, ctypes\n"
           "f = ctypes.CDLL(sys.argv[2]).step_lanes\n"
-          "a = (ctypes.c_double * 4096)()\n"
-          "f(a, a, a, ctypes.c_long(4))\n")
+          f"a = (ctypes.c_double * {1000 * LANES})()\n"
+          f"f(a, a, a, ctypes.c_long({LANES}))\n")
 
 
 def lane_source(fn: ca.Function, lanes: int = LANES) -> str | None:
@@ -74,7 +85,8 @@ def lane_source(fn: ca.Function, lanes: int = LANES) -> str | None:
     if not fn.is_a("SXFunction") or fn.n_in() != 2 or fn.n_out() != 1 or max(fn.nnz_in(0), fn.nnz_out(0)) > 1000:
         return None   # (the probe's buffer holds LANES rows of up to 1000 values)
     nx, nu, nout = fn.nnz_in(0), fn.nnz_in(1), fn.nnz_out(0)
-    body, used = [], set()   # body: (C statement for lane j, is it a call GCC cannot vectorise)
+    trig = _trig_values(fn)
+    body, used, temps, done = [], set(), [], {}   # body: (C statement for lane j, is it a libm call)
     for k in range(fn.n_instructions()):
         op, out, arg = _OP.get(fn.instruction_id(k)), fn.instruction_output(k), fn.instruction_input(k)
         if op == "INPUT":
@@ -85,6 +97,18 @@ def lane_source(fn: ca.Function, lanes: int = LANES) -> str | None:
             continue
         elif op == "CONST":
             body.append((f"w{out[0]}[j] = {float(fn.instruction_constant(k)).hex()};", False))
+        elif k in trig:
+            # the sine and cosine of one value: one sincos call (the same bits as sin and cos
+            # in glibc) into temporaries at its first use, copied wherever either is used
+            key, ops = trig[k]
+            if key not in done:
+                done[key] = n = len(temps)
+                temps += [f"s{n}", f"c{n}"]
+                a = f"w{key[0]}[j]"
+                call = (f"SINCOS({a}, &s{n}[j], &c{n}[j]);" if ops == {"SIN", "COS"} else
+                        f"s{n}[j] = sin({a});" if op == "SIN" else f"c{n}[j] = cos({a});")
+                body.append((call, True))
+            body.append((f"w{out[0]}[j] = {'s' if op == 'SIN' else 'c'}{done[key]}[j];", False))
         elif op in _BINARY:
             expr = _BINARY[op].format(a=f"w{arg[0]}[j]", b=f"w{arg[1]}[j]")
             body.append((f"w{out[0]}[j] = {expr};", op in _SCALAR_CALLS))
@@ -97,7 +121,7 @@ def lane_source(fn: ca.Function, lanes: int = LANES) -> str | None:
     if not used:
         return None
     # consecutive instructions share one loop over the lanes, which the compiler vectorises;
-    # a libm call it cannot vectorise (sin, cos, fmin, ...) gets a loop of its own
+    # a libm call it cannot vectorise (sin, cos, atan2, ...) gets a loop of its own
     groups, current = [], []
     for stmt, scalar_call in body:
         if scalar_call:
@@ -110,15 +134,40 @@ def lane_source(fn: ca.Function, lanes: int = LANES) -> str | None:
     if current:
         groups.append(current)
     body = ["for (j = 0; j < L; j++) {\n    " + "\n    ".join(g) + "\n  }" for g in groups]
-    decl = "double " + ", ".join(f"w{i}[L]" for i in sorted(used)) + ";"
+    decl = "double " + ", ".join([f"w{i}[L]" for i in sorted(used)] + [f"{t}[L]" for t in temps]) + ";"
     clones = ('#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)\n'
               '__attribute__((target_clones("avx512f", "avx2", "default")))\n#endif\n')
     return (f"/* {fn.name()}: {fn.n_instructions()} instructions, {lanes} ships a lane group */\n"
-            f"#include <math.h>\n#define L {lanes}\n"
-            "static inline void group(const double* restrict x, const double* restrict u, double* restrict out) {\n"
+            "#define _GNU_SOURCE\n#include <math.h>\n"
+            "#ifdef __GLIBC__\n#define SINCOS(x, s, c) sincos(x, s, c)\n"
+            "#else\n#define SINCOS(x, s, c) (*(s) = sin(x), *(c) = cos(x))\n#endif\n"
+            f"#define L {lanes}\n"
+            # inlined into each clone below, so that each is vectorised for its own target (a
+            # separate group() is compiled once, for the baseline SSE2)
+            "static inline __attribute__((always_inline)) void group(const double* restrict x, const double* restrict u, double* restrict out) {\n"
             f"  int j;\n  {decl}\n  " + "\n  ".join(body) + "\n}\n" + clones +
             "void step_lanes(const double* x, const double* u, double* out, long rows) {\n"
             f"  for (long c = 0; c < rows; c += L) group(x + c * {nx}, u + c * {nu}, out + c * {nout});\n}}\n")
+
+
+def _trig_values(fn: ca.Function) -> dict[int, tuple[tuple[int, int], frozenset]]:
+    """The sines and cosines of ``fn``: instruction -> ((work slot, its version), {"SIN", "COS"}
+    taken of that value anywhere). CasADi reuses work slots, so a value is its slot and the
+    number of writes to it before the instruction; the sine and cosine of one value (the
+    kinematics take both of each heading, sometimes twice) share one call."""
+    version: dict[int, int] = {}
+    keys: dict[int, tuple[int, int]] = {}
+    ops: dict[tuple[int, int], set] = {}
+    for k in range(fn.n_instructions()):
+        op = _OP.get(fn.instruction_id(k))
+        if op in ("SIN", "COS"):
+            a = fn.instruction_input(k)[0]
+            keys[k] = key = (a, version.get(a, 0))
+            ops.setdefault(key, set()).add(op)
+        if op != "OUTPUT":
+            slot = fn.instruction_output(k)[0]
+            version[slot] = version.get(slot, 0) + 1
+    return {k: (key, frozenset(ops[key])) for k, key in keys.items()}
 
 
 class LaneStep:
