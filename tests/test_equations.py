@@ -48,6 +48,31 @@ def test_cross_track_beyond_a_hairpin_corner_keeps_the_earlier_segments_sign():
     assert np.allclose(got, np.hypot(xs - 10.0, ys), rtol=1e-12, atol=0.0)
 
 
+def test_cross_track_of_a_single_segment_is_the_signed_offset_and_0_where_undefined():
+    """One segment (its own fast path): the offset from the unbounded line through it, by hand
+    for an eastbound line (y_e = y - y0, +0.0 for -0.0), the same bits as the two-segment path
+    along the same line on points beside its first half, and 0 where the position or the offset
+    is not finite (the segment loop's nearest distance is never finite there)."""
+    one = WaypointPath(((0.0, 2.0), (80.0, 2.0)), 0.5)
+    two = WaypointPath(((0.0, 2.0), (40.0, 2.0), (80.0, 2.0)), 0.5)
+    rng = np.random.default_rng(11)
+    x, y = rng.uniform(-500.0, 40.0, 2000), rng.uniform(-300.0, 300.0, 2000)
+    got = one.cross_track_array(x, y)
+    np.testing.assert_array_equal(got, y - 2.0)
+    np.testing.assert_array_equal(got.view(np.int64), two.cross_track_array(x, y).view(np.int64))
+    with np.errstate(all="ignore"):
+        special = one.cross_track_array(np.array([np.nan, np.inf, 3.0, 3.0, 1e308, 3.0]),
+                                        np.array([0.0, 1.0, np.nan, -np.inf, 1e308, 2.0]))
+    np.testing.assert_array_equal(special, [0.0, 0.0, 0.0, 0.0, 1e308 - 2.0, 0.0])   # 1e308: finite, its offset
+    assert math.copysign(1.0, special[-1]) == 1.0      # on the line: +0.0
+    # a line at 30 deg: the signed distance of points 5 m to port and starboard
+    skew = WaypointPath(((0.0, 0.0), (10 * math.cos(math.pi / 6), 10 * math.sin(math.pi / 6))), 0.5)
+    px, py = 4 * math.cos(math.pi / 6), 4 * math.sin(math.pi / 6)
+    nx, ny = -math.sin(math.pi / 6), math.cos(math.pi / 6)   # starboard of the line
+    np.testing.assert_allclose(skew.cross_track_array(np.array([px + 5 * nx, px - 5 * nx]),
+                                                      np.array([py + 5 * ny, py - 5 * ny])), [5.0, -5.0], atol=1e-12)
+
+
 def test_waypoint_switching_uses_the_next_segment():
     path = WaypointPath(((0.0, 0.0), (10.0, 0.0), (10.0, 10.0)), 0.5)
     tracker = PathTracker(path)

@@ -76,6 +76,16 @@ class WaypointPath:
     def cross_track_array(self, x, y) -> np.ndarray:
         """Signed distance to the nearest segment (m), vectorised; what metrics report."""
         x, y = np.asarray(x, float), np.asarray(y, float)
+        if self.n_segments == 1:
+            # one unbounded segment: the loop below reduces to hypot(along - along, ye), which is
+            # |ye| where along and ye are finite and NaN or inf elsewhere (never "better" than
+            # inf, so 0 there); ye + 0.0 is ye with -0.0 made +0.0, as where(ye >= 0, |ye|, -|ye|)
+            x0, y0, gamma, _ = self.segment(0)
+            c, s = math.cos(gamma), math.sin(gamma)
+            dx, dy = x - x0, y - y0
+            along = dx * c + dy * s
+            ye = -dx * s + dy * c
+            return np.where(np.isfinite(along) & np.isfinite(ye), ye + 0.0, 0.0)
         best = np.full(x.shape, np.inf)
         signed = np.zeros(x.shape)
         for k in range(self.n_segments):
