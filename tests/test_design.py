@@ -217,6 +217,55 @@ def test_heading_lag_equals_trying_every_shift(seed):
     assert got == pytest.approx(expected, abs=1e-12) or costs[int(round(got / h))] <= min(costs) * (1 + 1e-12)
 
 
+@pytest.mark.parametrize("case", ["near-ties", "wound-up", "past-float32"])
+def test_heading_lag_bound_from_float32_phases_stays_exact(case):
+    """The bound takes its phases from float32 cosines and sines with a slack widened by their
+    error: shifts whose exact means differ by far less than that error (a periodic heading, its
+    periods' costs 1e-9..1e-6 apart), headings wound up to hundreds of radians (the slack grows
+    with the angle) and past LAG_FLOAT32_MAX_RAD (float64 phases) still give the every-shift lag."""
+    from shipgnc.core.metrics import LAG_FLOAT32_MAX_RAD
+    rng = np.random.default_rng({"near-ties": 1, "wound-up": 2, "past-float32": 3}[case])
+    n, h = 1201, 0.1
+    k = np.arange(n)
+    if case == "near-ties":
+        psi_d = 0.5 * np.sin(2 * np.pi * k / 40.0)
+        noise = 1e-4
+    elif case == "wound-up":
+        psi_d = 0.4 * k + 0.3 * np.sin(2 * np.pi * k / 55.0)
+        noise = 1e-3
+    else:
+        psi_d = 2.5 * LAG_FLOAT32_MAX_RAD / n * k + 0.3 * np.sin(2 * np.pi * k / 55.0)
+        noise = 1e-3
+    for trial in range(4):
+        lag = int(rng.integers(0, 120))
+        psi = np.concatenate([np.full(lag, psi_d[0]), psi_d[:n - lag]]) + rng.normal(0.0, noise, n)
+        costs, expected = _every_shift_lag(psi, psi_d, h)
+        got = heading_lag_s(_fake(psi, psi_d, np.zeros_like(psi)))
+        m = int(round(got / h))
+        assert got == pytest.approx(expected, abs=1e-12) or costs[m] <= min(costs) * (1 + 1e-12) + 1e-15
+        if case == "near-ties":   # the periods' costs are close: the test is one of exactness
+            second = sorted(costs)[1]
+            assert second - min(costs) < 1e-5
+
+
+def test_heading_lag_of_a_shorter_run_after_a_longer_one_of_the_same_transform_size():
+    """Runs of 1 250 and 1 201 samples share a transform length (1 920): the shorter run's zero
+    padding must not keep the longer run's samples. Until 2026-12-25 it did: after a 1 250-sample
+    run heading opposite to its reference, a 1 201-sample run that tracks a periodic reference
+    exactly (lag 0, cost 0; one period later, 6 s, cost 5e-5 as the amplitude grows) got 6 s,
+    its small shifts' bound raised by the stale samples by about (8/3 + 1/6) 49 / 1 201."""
+    rng = np.random.default_rng(25)
+    k_long = np.arange(1250)
+    for _ in range(2):
+        psi_d = np.cumsum(rng.normal(0.0, 0.1, k_long.size))
+        heading_lag_s(_fake(psi_d + np.pi, psi_d, np.zeros(k_long.size)))
+        k = np.arange(1201)
+        psi_d = (0.5 + 0.2 * k / k.size) * np.sin(2 * np.pi * k / 60.0)
+        costs, expected = _every_shift_lag(psi_d, psi_d, 0.1)
+        assert expected == 0.0 and costs[60] > 1e-5
+        assert heading_lag_s(_fake(psi_d.copy(), psi_d, np.zeros(k.size))) == 0.0
+
+
 def _every_shift_lag(psi, psi_d, h, max_lag_s=60.0):
     """The plain definition: every shift tried, non-finite samples skipped, ties to the smaller."""
     n = len(psi)

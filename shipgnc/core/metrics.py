@@ -115,6 +115,9 @@ def _transform_length(minimum: int) -> int:
 LAG_CHUNK_RUNS = 16
 #: most candidate shifts evaluated exactly per run and round (the rounds double up to it)
 LAG_BLOCK_MAX = 32
+#: largest |angle| (rad, after the turn by psi_d's middle sample) whose phases the lag bound
+#: takes from float32 cosines and sines (beyond it float64: the float32 slack would grow)
+LAG_FLOAT32_MAX_RAD = 1e4
 _LAG_WORK = threading.local()
 
 
@@ -159,12 +162,33 @@ def _lag_by_bound(psi: np.ndarray, psi_d: np.ndarray, max_shift: int, work: dict
     if arrays is None:
         if len(work) >= 4:
             work.clear()
-        arrays = work[(g, size)] = (np.zeros((4, g, size), dtype=complex), np.empty((4, g, size), dtype=complex),
-                                    np.empty((2, g, size), dtype=complex))
-    phases, spectra, cross = arrays   # phases[..., n:] is never written: it stays 0
+        arrays = work[(g, size)] = [np.zeros((4, g, size), dtype=complex), np.empty((4, g, size), dtype=complex),
+                                    np.empty((2, g, size), dtype=complex), 0]
+    phases, spectra, cross, written = arrays
+    # phases[..., n:] must be the zero padding: runs of other lengths share a transform size, and
+    # a longer one left its samples there (until 2026-12-25 they stayed, and a shorter run's bound
+    # was that of other data: a lag missed when runs of two durations met in one process)
+    if written > n:
+        phases[..., n:written] = 0.0
+    arrays[3] = n
     angles = np.stack([psi, psi_d]) - psi_d[:, n // 2][None, :, None]
-    phases[0::2, :, :n].real = np.cos(angles)
-    phases[0::2, :, :n].imag = np.sin(angles)
+    # cos and sin in float32 (NumPy vectorises them; in float64 it calls libm, 20x slower here).
+    # Each phase is then off by at most eps = (max|angle| + 4) 2^-24 in each part (the angle's
+    # rounding to float32, |x| 2^-24, and the float32 result's, under 2 ulp of 2^-24), so each
+    # correlated term is off by at most 2 sqrt(2) eps (first harmonic) and 4 sqrt(2) eps (the
+    # squared phases), and the bound below by at most (8/3) 2 sqrt(2) eps + (1/6) 4 sqrt(2) eps
+    # < 8.5 eps: the pruning's slack is widened by 12 eps, so the bound stays a lower bound and
+    # the search exact. Large angles (a heading wound up past 1e4 rad) keep float64.
+    largest = float(np.max(np.abs(angles)))
+    if largest <= LAG_FLOAT32_MAX_RAD:
+        angles32 = angles.astype(np.float32)
+        phases[0::2, :, :n].real = np.cos(angles32)
+        phases[0::2, :, :n].imag = np.sin(angles32)
+        slack = 1e-9 + 12.0 * (largest + 4.0) * 2.0 ** -24
+    else:
+        phases[0::2, :, :n].real = np.cos(angles)
+        phases[0::2, :, :n].imag = np.sin(angles)
+        slack = 1e-9
     np.multiply(phases[0::2, :, :n], phases[0::2, :, :n], out=phases[1::2, :, :n])
     np.fft.fft(phases, out=spectra)
     np.multiply(spectra[:2], np.conjugate(spectra[2:], out=spectra[2:]), out=cross)
@@ -187,7 +211,7 @@ def _lag_by_bound(psi: np.ndarray, psi_d: np.ndarray, max_shift: int, work: dict
     while rows.size and pos <= max_shift:
         cand = order[rows, pos:pos + block]                                   # (r, b)
         # only shifts whose bound can still beat the row's best (others cannot win a tie)
-        live = bound[rows[:, None], cand] <= best[rows, None] + 1e-9
+        live = bound[rows[:, None], cand] <= best[rows, None] + slack
         keep = live[:, 0]   # a row whose most promising remaining shift cannot win is done
         rows, cand, live = rows[keep], cand[keep], live[keep]
         if not rows.size:
