@@ -98,6 +98,21 @@ def _fake(psi, psi_d, delta_c, h=0.1, rudder_max=math.radians(35.0)):
                            metadata={"plant": {"actuators": {"rudder_max_rad": rudder_max}}})
 
 
+def test_heading_rms_error_wraps_across_pi_by_hand():
+    """Errors of -0.2 rad (heading pi - 0.1 against pi + 0.1 written as -pi + 0.1: wrapped, not
+    2 pi - 0.2) and +0.1 rad wound up by 4 pi, alternately after a fixed start: RMS sqrt((0.04 +
+    0.01) / 2); a NaN sample is skipped."""
+    from shipgnc.core.metrics import heading_rms_error_rad
+    n = 10
+    psi = np.array([np.pi - 0.1, 4 * np.pi + 0.1] * (n // 2))
+    psi_d = np.array([-np.pi + 0.1, 0.0] * (n // 2))
+    run = _fake(psi, psi_d, np.zeros(n))
+    assert heading_rms_error_rad(run, after_s=0.0) == pytest.approx(math.sqrt(0.025), rel=1e-12)
+    psi[3] = np.nan
+    assert heading_rms_error_rad(_fake(psi, psi_d, np.zeros(n)), after_s=0.0) == pytest.approx(
+        math.sqrt((5 * 0.04 + 4 * 0.01) / 9), rel=1e-12)
+
+
 def test_heading_lag_recovers_a_known_delay():
     t = np.arange(0, 200, 0.1)
     psi_d = 0.5 * np.sin(2 * np.pi * t / 60.0)

@@ -60,7 +60,9 @@ def heading_rms_error_rad(result, after_s: float | None = None) -> float:
     if not math.isfinite(start):
         return float("nan")
     mask = result.time >= start
-    err = np.angle(np.exp(1j * (result.series("psi") - result.info["psi_d"])))[mask]
+    # wrapped as the lag's exact means are (math.remainder's rule: exact for |a| <= 3 pi; until
+    # 2026-12-25 angle(exp(1j a)), within an ulp of it and 3x dearer: float64 cos and sin)
+    err = remainder_2pi(result.series("psi") - result.info["psi_d"])[mask]
     err = err[np.isfinite(err)]
     return float(np.sqrt(np.mean(err ** 2))) if err.size else float("nan")
 
