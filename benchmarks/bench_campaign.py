@@ -82,9 +82,12 @@ def issue_time_run_case(case) -> dict:
 
 
 def _build_lane_step(case) -> None:
-    """Build (or load) the lane step of the cases' plant now, as a long campaign would after its
-    first LANES_AFTER_STEPS ship-steps, so the timed batches run the campaign's steady state."""
+    """Build (or load) the lane step of the cases' plant and the batched vf-smc kernel now, as a
+    long campaign would after its first LANES_AFTER_STEPS (KERNEL_AFTER_STEPS) ship-steps, so the
+    timed batches run the campaign's steady state."""
+    from shipgnc.controllers.batched_kernel import kernel
     from shipgnc.core.compiled_step import step_for
+    kernel(build=True)
     from shipgnc.core.scenario import parse_scenario
     from shipgnc.research.campaign_runner import _nominal_plant
     scenario = parse_scenario(case.scenario)

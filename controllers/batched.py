@@ -37,6 +37,7 @@ from typing import Sequence
 
 import numpy as np
 
+from shipgnc.controllers import batched_kernel
 from shipgnc.controllers.batched_field import HALF_PI, BatchedObstacleField, field_support, wrap
 from shipgnc.controllers.los import LOSGuidance
 from shipgnc.controllers.smc import HeadingSMC, SMCAutopilot, SpeedPI
@@ -95,6 +96,30 @@ def batched_controller(controllers: Sequence, scenarios: Sequence, plant, seeds:
             if not abs(a - b) <= tolerance * max(1.0, abs(b)):
                 return None
     return stack
+
+
+def _same_bits(a, b) -> bool:
+    """The same values bit for bit (signed zeros apart), NaN where the other is NaN (any NaN:
+    its sign and payload carry nothing and differ between a vector and a scalar operation)."""
+    a, b = np.ascontiguousarray(a, dtype=float), np.ascontiguousarray(b, dtype=float)
+    if a.shape != b.shape:
+        return False
+    nan = np.isnan(a)
+    return bool(np.array_equal(nan, np.isnan(b)) and np.array_equal(a[~nan].view(np.int64), b[~nan].view(np.int64)))
+
+
+def _same_step(want, got, states_want: dict, states_got: dict) -> bool:
+    """Whether two steps' commands, info arrays and controller states are the same bits (NaN as NaN)."""
+    (d0, n0, i0), (d1, n1, i1) = want, got
+    if set(i0) != set(i1):
+        return False
+    pairs = [(d0, d1), (n0, n1)] + [(i0[k], i1[k]) for k in i0]
+    pairs += [(states_want[k], states_got[k]) for k in ("z", "zs", "r_ref")]
+    if (states_want.get("psi_ref") is None) != (states_got["psi_ref"] is None):
+        return False
+    if states_want.get("psi_ref") is not None:
+        pairs.append((states_want["psi_ref"], states_got["psi_ref"]))
+    return all(_same_bits(a, b) for a, b in pairs)
 
 
 def _col(values, dtype=float) -> np.ndarray:
@@ -191,6 +216,12 @@ class BatchedSMCStack:
         self.zs = np.zeros(n)
         self.ff_fast = _col(x.ff(v) for x, v in zip(sp, self.speed))
         self.ff_slow = _col(x.ff(v) for x, v in zip(sp, self.speed_slow))
+        # vf-smc without obstacles: the C kernel (controllers/batched_kernel.py), checked against
+        # this NumPy step on the first step of the batch
+        self._kernel_ok = not self.is_los and not self.field.has_field.any() and not self.look_rows.size
+        lib = batched_kernel.kernel() if self._kernel_ok else None
+        self._kernel = batched_kernel.VectorFieldKernel(lib, self) if lib is not None else None
+        self._kernel_pending = True
 
     def _paths(self, g) -> None:
         segs = [x.tracker.path._segments for x in g]
@@ -298,7 +329,45 @@ class BatchedSMCStack:
         return wrap(chi_d - beta), near, info
 
     def step(self, t, obs):
-        """One control step for every ship: (delta_c rad, n_c rev/s, info arrays)."""
+        """One control step for every ship: (delta_c rad, n_c rev/s, info arrays).
+
+        With the C kernel (vf-smc without obstacles) the arrays are the kernel's, valid until the
+        next step; its first step is taken both ways and compared bit for bit (else NumPy stays).
+        """
+        kern = self._kernel
+        if kern is None:
+            if self._kernel_ok:
+                batched_kernel.count_steps(len(self.controllers))
+            return self._numpy_step(t, obs)
+        if not self._kernel_pending:
+            got = kern.step(t, obs)
+            if got is not None:
+                return got
+            self._kernel = None     # an observation the kernel does not read: NumPy from here on
+            self._adopt(kern.states())
+            return self._numpy_step(t, obs)
+        before = self._states()
+        want = self._numpy_step(t, obs)
+        after = self._states()
+        self._adopt(before)
+        kern.adopt()
+        got = kern.step(t, obs)
+        self._adopt(after)
+        self._kernel_pending = False
+        if got is None or not _same_step(want, got, after, kern.states()):
+            self._kernel = None
+        return want
+
+    def _states(self) -> dict:
+        """The attributes a NumPy step replaces (it never writes into them)."""
+        return {key: getattr(self, key) for key in ("z", "zs", "r_ref", "psi_ref", "k", "cur")
+                if hasattr(self, key)}
+
+    def _adopt(self, states: dict) -> None:
+        for key, value in states.items():
+            setattr(self, key, value.copy() if isinstance(value, np.ndarray) and key not in ("k",) else value)
+
+    def _numpy_step(self, t, obs):
         if self.field.scalar_rows and self.clean:
             self.clean -= set(self.field.scalar_rows)   # their fields are stepped as they are
         psi_d, near, info = self._guidance(t, obs)
