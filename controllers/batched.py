@@ -27,6 +27,10 @@ coefficients, the steady turning rate, the propeller feed-forward) are called as
 rounding). tests/test_batched.py checks every state, info series and metric against
 ``simulate()`` to 1e-9 on varied scenarios with obstacles.
 
+For ``vf-smc`` without obstacles the step runs as the C kernel of
+:mod:`shipgnc.controllers.batched_kernel` (the same expressions, the same bits) once the kernel
+is built and the batch's first step has matched this NumPy step.
+
 Anything else returns None from :func:`batched_controller` and the caller falls back to one
 ``simulate()`` a run: another controller (NMPC, LTV-MPC, a plugin), a subclass of these classes,
 an obstacle field of another type. The SMC's optional reference model is batched too.

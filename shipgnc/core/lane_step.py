@@ -23,7 +23,10 @@ Before a lane step is used, it is evaluated beside the step ``simulate()`` runs 
 inputs spread over the plant's envelope and must agree **bit for bit**; otherwise, or for a
 CasADi operation not translated here, the batched simulator keeps the compiled CasADi map
 (:meth:`shipgnc.core.compiled_step.StepEntry.batch_function`). Measured on this project's
-2-core Xeon: 1.5-2.3x the compiled map on the five built-in plants (``make bench``).
+2-core Xeon: 1.5-2.3x the compiled map on the five built-in plants (``make bench``), before the
+lane group was inlined into its target clones; on the AMD EPYC of 2026-12-25, tanker-model's
+step went from 0.30 to 0.17-0.19 us a ship-step with the inlining, ``sincos``, the fmin/fmax
+selects and 16 lanes.
 
 The library is cached, locked, hash-checked and probed like the compiled step
 (:func:`shipgnc.core.compiled_step.cached_library`). It takes 1-3 s to build, so in
