@@ -87,9 +87,9 @@ def _build_lane_step(case) -> None:
     timed batches run the campaign's steady state."""
     from shipgnc.controllers.batched_kernel import kernel
     from shipgnc.core.compiled_step import step_for
-    kernel(build=True)
     from shipgnc.core.scenario import parse_scenario
     from shipgnc.research.campaign_runner import _nominal_plant
+    kernel(build=True)
     scenario = parse_scenario(case.scenario)
     step_for(_nominal_plant(scenario), scenario.simulation.control_period_s,
              scenario.simulation.substeps).batch_function(1, 0, True)

@@ -368,6 +368,8 @@ class BatchedSMCStack:
                 if hasattr(self, key)}
 
     def _adopt(self, states: dict) -> None:
+        # copies of the states; the segment indices keep their identity (the kernel notices a
+        # change of segment by it)
         for key, value in states.items():
             setattr(self, key, value.copy() if isinstance(value, np.ndarray) and key not in ("k",) else value)
 

@@ -54,7 +54,8 @@ assert BATCH_CHUNK % LANES == 0, "BATCH_CHUNK must be a whole number of lane gro
 LANE_FLAGS = ("-O3", "-ffp-contract=off", "-fno-math-errno")
 
 _OP = {getattr(ca, n): n[3:] for n in dir(ca) if n.startswith("OP_")}
-# CasADi's own C for each operation (casadi_math<T>::print), on the lanes' operands a and b
+# CasADi's own C for each operation (casadi_math<T>::print), on the lanes' operands a and b;
+# fmin and fmax as the selects glibc's fmin and fmax compute (which vectorise)
 _BINARY = {"ADD": "{a}+{b}", "SUB": "{a}-{b}", "MUL": "{a}*{b}", "DIV": "{a}/{b}", "FMIN": "(({a}<{b}||{b}!={b})?{a}:{b})",
            "FMAX": "(({a}>{b}||{b}!={b})?{a}:{b})", "POW": "pow({a},{b})", "CONSTPOW": "pow({a},{b})",
            "ATAN2": "atan2({a},{b})", "LT": "({a}<{b})", "LE": "({a}<={b})", "EQ": "({a}=={b})",
@@ -105,7 +106,7 @@ def lane_source(fn: ca.Function, lanes: int = LANES) -> str | None:
             # in glibc) into temporaries at its first use, copied wherever either is used
             key, ops = trig[k]
             if key not in done:
-                done[key] = n = len(temps)
+                done[key] = n = len(done)
                 temps += [f"s{n}", f"c{n}"]
                 a = f"w{key[0]}[j]"
                 call = (f"SINCOS({a}, &s{n}[j], &c{n}[j]);" if ops == {"SIN", "COS"} else
