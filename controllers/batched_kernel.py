@@ -149,8 +149,15 @@ _PROBE = ("import sys, ctypes\n"
           "lib.vf_smc(ctypes.c_long(1), st, p, ctypes.c_long(1), ctypes.c_long(1),"
           " ctypes.c_double(1.0), ctypes.c_double(6.0))\n")
 
-_LIBRARY: list = []          # [library or None] once looked up / built in this process
-_STEPS = [0]                 # ship-steps of the NumPy twin (vf-smc without a field) so far
+class _State:
+    """This process's kernel: the library once found or built, whether the cache was looked up,
+    whether a build failed (it is not tried again), the NumPy twin's ship-steps so far."""
+
+    def __init__(self, lib=None, looked_up: bool = False):
+        self.lib, self.looked_up, self.failed, self.steps = lib, looked_up, False, 0
+
+
+_STATE = _State()
 
 
 def _load(path):
@@ -173,22 +180,23 @@ def _write(tmp: str) -> str:
 def kernel(build: bool = False):
     """The compiled kernel library (ctypes), or None: the cached one, built when ``build`` is
     True or after :data:`KERNEL_AFTER_STEPS` ship-steps of the NumPy twin in this process."""
-    if _LIBRARY and (_LIBRARY[0] is not None or not (build or _STEPS[0] >= KERNEL_AFTER_STEPS)):
-        return _LIBRARY[0]
-    if _LIBRARY and _LIBRARY[0] is None and len(_LIBRARY) > 1:   # a build failed: not again
+    state = _STATE
+    if state.lib is not None or state.failed:
+        return state.lib
+    build = build or state.steps >= KERNEL_AFTER_STEPS
+    if state.looked_up and not build:
         return None
     from shipgnc.core.compiled_step import cached_library, probe_in_child
-    build = build or _STEPS[0] >= KERNEL_AFTER_STEPS
     lib = cached_library("batched_vf_smc", SOURCE, _write, _load,
                          lambda path: probe_in_child(_PROBE, "batched_vf_smc", path), FLAGS, build=build,
                          what="the batched vf-smc step", fallback="batches keep the NumPy step (the same numbers)")
-    _LIBRARY[:] = [lib] + ([True] if build and lib is None else [])
+    state.lib, state.looked_up, state.failed = lib, True, build and lib is None
     return lib
 
 
 def count_steps(ships: int) -> None:
     """Record a NumPy step of ``ships`` ships of a batch the kernel could have taken."""
-    _STEPS[0] += int(ships)
+    _STATE.steps += int(ships)
 
 
 class VectorFieldKernel:

@@ -42,13 +42,13 @@ def _pair(n, plant, kernel_lib, monkeypatch, current=(0.0, 0.0)):
                     plant=plant.name, current=current) for i in range(n)]
     params = [PARAMS[i % len(PARAMS)] for i in range(n)]
     seeds = list(range(n))
-    monkeypatch.setattr(batched_kernel, "_LIBRARY", [kernel_lib])
+    monkeypatch.setattr(batched_kernel, "_STATE", batched_kernel._State(kernel_lib, True))
     fast = batched_controller(_controllers(scs, params), scs, plant, seeds)
     fast.reset(scs, plant, seeds)
-    monkeypatch.setattr(batched_kernel, "_LIBRARY", [None])
+    monkeypatch.setattr(batched_kernel, "_STATE", batched_kernel._State(None, True))
     slow = batched_controller(_controllers(scs, params), scs, plant, seeds)
     slow.reset(scs, plant, seeds)
-    monkeypatch.setattr(batched_kernel, "_LIBRARY", [kernel_lib])
+    monkeypatch.setattr(batched_kernel, "_STATE", batched_kernel._State(kernel_lib, True))
     assert fast._kernel is not None and slow._kernel is None
     return fast, slow, scs
 
@@ -142,9 +142,9 @@ def test_campaign_rows_are_the_same_with_and_without_the_kernel(kernel_lib, monk
     draws = {"scenario.initial.heading_deg": distribution({"uniform": [-30.0, 30.0]}),
              "scenario.initial.position_m.1": distribution({"uniform": [-12.0, 12.0]})}
     cases = monte_carlo_cases(scenario_mapping("offset-start"), "vf-smc", 24, draws, root_seed=11)
-    monkeypatch.setattr(batched_kernel, "_LIBRARY", [kernel_lib])
+    monkeypatch.setattr(batched_kernel, "_STATE", batched_kernel._State(kernel_lib, True))
     with_kernel = run_task(cases)
-    monkeypatch.setattr(batched_kernel, "_LIBRARY", [None])
+    monkeypatch.setattr(batched_kernel, "_STATE", batched_kernel._State(None, True))
     without = run_task(cases)
     assert [r["status"] for r in with_kernel] == [r["status"] for r in without]
     for a, b in zip(with_kernel, without):
@@ -163,13 +163,11 @@ def test_the_kernel_is_built_once_it_pays(tmp_path, monkeypatch):
     if c_compiler() is None:
         pytest.skip("no C compiler")
     monkeypatch.setenv("SHIPGNC_CACHE_DIR", str(tmp_path / "cache"))
-    monkeypatch.setattr(batched_kernel, "_LIBRARY", [])
-    monkeypatch.setattr(batched_kernel, "_STEPS", [0])
+    monkeypatch.setattr(batched_kernel, "_STATE", batched_kernel._State())
     monkeypatch.setattr(batched_kernel, "KERNEL_AFTER_STEPS", 1_000)
     assert batched_kernel.kernel() is None
     assert not list((tmp_path / "cache").rglob("batched_vf_smc*.so"))
     batched_kernel.count_steps(1_000)
     assert batched_kernel.kernel() is not None
-    monkeypatch.setattr(batched_kernel, "_LIBRARY", [])     # another process, the same cache
-    monkeypatch.setattr(batched_kernel, "_STEPS", [0])
+    monkeypatch.setattr(batched_kernel, "_STATE", batched_kernel._State())   # another process, the same cache
     assert batched_kernel.kernel() is not None
