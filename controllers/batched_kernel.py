@@ -40,13 +40,30 @@ from shipgnc.controllers.batched_field import HALF_PI
 KERNEL_AFTER_STEPS = 10_000_000
 FLAGS = ("-O3", "-ffp-contract=off", "-fno-math-errno")
 
-#: pointer-table slots of ``vf_track`` and ``vf_smc`` (inputs, parameters, states, outputs)
-TRACK_SLOTS = ("x", "y", "x0", "y0", "c", "s", "end", "can", "k_theta", "theta0", "delta_m",
-               "ye", "theta", "ratio")
-SMC_SLOTS = ("ye", "theta", "exponent", "arctan", "gamma", "psi", "r", "u", "beta", "drift", "speed",
-             "use_ref", "omega_ref", "r_ref_max", "psi_ref", "r_ref", "lam", "T", "K", "n3", "n1", "K_d",
-             "eta", "phi", "rudder_max", "anti_windup", "dt", "z", "kp", "ki", "ff_fast", "n_lo", "n_hi",
-             "dt_s", "zs", "delta", "n_c", "chi_v", "err", "s_smc", "psi_c", "psi_t", "r_d", "U_d")
+#: the pointer tables of ``vf_track`` and ``vf_smc``: (array, the C loop's name for it, written
+#: by the loop), in table order; the C declarations are generated from them (:func:`_pointers`)
+TRACK_TABLE = (("x", "x", 0), ("y", "y", 0), ("x0", "x0", 0), ("y0", "y0", 0), ("c", "c", 0), ("s", "s", 0),
+               ("end", "end", 0), ("can", "can", 0), ("k_theta", "kt", 0), ("theta0", "t0", 0),
+               ("delta_m", "dm", 0), ("ye", "ye", 1), ("theta", "theta", 1), ("ratio", "ratio", 1))
+SMC_TABLE = (("ye", "ye", 0), ("exponent", "ex", 0), ("arctan", "at", 0), ("gamma", "gamma", 0),
+             ("psi", "psi", 0), ("r", "r", 0), ("u", "u", 0), ("beta", "beta", 0), ("drift", "drift", 0),
+             ("speed", "speed", 0), ("use_ref", "use_ref", 0), ("omega_ref", "w", 0), ("r_ref_max", "rmax", 0),
+             ("psi_ref", "psi_ref", 1), ("r_ref", "r_ref", 1), ("lam", "lam", 0), ("T", "T", 0), ("K", "K", 0),
+             ("n3", "n3", 0), ("n1", "n1", 0), ("K_d", "K_d", 0), ("eta", "eta", 0), ("phi", "phi", 0),
+             ("rudder_max", "rudder_max", 0), ("anti_windup", "aw", 0), ("dt", "dt", 0), ("z", "z", 1),
+             ("kp", "kp", 0), ("ki", "ki", 0), ("ff_fast", "ff", 0), ("n_lo", "lo", 0), ("n_hi", "hi", 0),
+             ("dt_s", "dt_s", 0), ("zs", "zs", 1), ("delta", "delta_o", 1), ("n_c", "nc_o", 1),
+             ("chi_v", "chi_o", 1), ("err", "err_o", 1), ("s_smc", "s_o", 1), ("psi_c", "psic_o", 1),
+             ("psi_t", "psit_o", 1), ("r_d", "rd_o", 1), ("U_d", "ud_o", 1))
+TRACK_SLOTS = tuple(key for key, _, _ in TRACK_TABLE)
+SMC_SLOTS = tuple(key for key, _, _ in SMC_TABLE)
+
+
+def _pointers(table) -> str:
+    """The C declarations of a pointer table's arrays, ``p[j]`` the j-th."""
+    return "\n".join(f"  {'double' if out else 'const double'} *{name} = p[{j}];"
+                      for j, (_, name, out) in enumerate(table))
+
 
 SOURCE = r"""
 /* shipgnc: the batched vf-smc step without obstacles (controllers/batched_kernel.py) */
@@ -64,9 +81,7 @@ static inline double wrap(double a, double tau) { return a - tau * rint(a / tau)
 /* the tracker's along-track test, eq. (3)'s cross-track error, theta and the log's argument;
    returns the number of ships at the end of their segment (then nothing else is written) */
 CLONES long vf_track(long n, const long* st, double** p) {
-  const double *x = p[0], *y = p[1], *x0 = p[2], *y0 = p[3], *c = p[4], *s = p[5], *end = p[6],
-               *can = p[7], *kt = p[8], *t0 = p[9], *dm = p[10];
-  double *ye = p[11], *theta = p[12], *ratio = p[13];
+/*TRACK_POINTERS*/
   long adv = 0;
   for (long i = 0; i < n; i++) {
     double dx = x[i * st[0]] - x0[i], dy = y[i * st[1]] - y0[i];
@@ -87,17 +102,7 @@ CLONES long vf_track(long n, const long* st, double** p) {
 
 /* eq. (11) after its transcendental functions, the reference model, eq. (10), the surge PI */
 CLONES void vf_smc(long n, const long* st, double** p, long first, long any_ref, double half_pi, double tau) {
-  const double *ye = p[0], *theta = p[1], *ex = p[2], *at = p[3], *gamma = p[4], *psi = p[5], *r = p[6],
-               *u = p[7], *beta = p[8], *drift = p[9], *speed = p[10], *use_ref = p[11], *w = p[12],
-               *rmax = p[13];
-  double *psi_ref = p[14], *r_ref = p[15];
-  const double *lam = p[16], *T = p[17], *K = p[18], *n3 = p[19], *n1 = p[20], *K_d = p[21],
-               *eta = p[22], *phi = p[23], *rudder_max = p[24], *aw = p[25], *dt = p[26];
-  double *z = p[27];
-  const double *kp = p[28], *ki = p[29], *ff = p[30], *lo = p[31], *hi = p[32], *dt_s = p[33];
-  double *zs = p[34], *delta_o = p[35], *nc_o = p[36], *chi_o = p[37], *err_o = p[38], *s_o = p[39],
-         *psic_o = p[40], *psit_o = p[41], *rd_o = p[42], *ud_o = p[43];
-  (void)theta;
+/*SMC_POINTERS*/
   for (long i = 0; i < n; i++) {
     double e = ye[i];
     double angle = (e == 0.0) ? 0.0 : ((ex[i] > 700.0) ? half_pi : at[i]);
@@ -139,6 +144,8 @@ CLONES void vf_smc(long n, const long* st, double** p, long first, long any_ref,
   }
 }
 """
+SOURCE = (SOURCE.replace("/*TRACK_POINTERS*/\n", _pointers(TRACK_TABLE) + "\n")
+          .replace("/*SMC_POINTERS*/\n", _pointers(SMC_TABLE) + "\n"))
 
 _PROBE = ("import sys, ctypes\n"
           "lib = ctypes.CDLL(sys.argv[2])\n"
